@@ -1,0 +1,32 @@
+# Two entry points on a fresh machine: `make demo` (simulated mission, live tree view) and `make test`.
+PYTHON ?= $(shell command -v python3.11 || command -v python3)
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+
+.PHONY: install demo test lint bench clean
+
+$(STAMP): pyproject.toml constraints.txt
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install -q --upgrade pip
+	$(BIN)/python -m pip install -q -c constraints.txt -e '.[dev]'
+	touch $(STAMP)
+
+install: $(STAMP)
+
+demo: $(STAMP)
+	$(BIN)/bt-nav run trees/encinitas_low.yaml --seed 1 --speed 20x
+
+lint: $(STAMP)
+	$(BIN)/ruff check bt_nav tests benchmarks
+	$(BIN)/ruff format --check bt_nav tests benchmarks
+	$(BIN)/mypy bt_nav
+
+test: lint
+	$(BIN)/pytest
+
+bench: $(STAMP)
+	for b in benchmarks/*.py; do $(BIN)/python $$b; done
+
+clean:
+	rm -rf $(VENV) build *.egg-info

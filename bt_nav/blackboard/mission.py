@@ -1,0 +1,159 @@
+"""Mission state: the route, the current target and what happened at every waypoint (DESIGN.md §3).
+
+`MissionState` is the one mutable blackboard entry; it changes only through its methods, which the
+mission behaviours call, so every change is also an event.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import StrEnum
+from typing import Literal
+
+from bt_nav.errors import ConfigError
+
+
+@dataclass(frozen=True, slots=True)
+class Waypoint:
+    """A route point on WGS84.
+
+    Args:
+        lat_deg: Latitude in degrees.
+        lon_deg: Longitude in degrees.
+        name: Label for logs and views (``WP1`` ... by default).
+    """
+
+    lat_deg: float
+    lon_deg: float
+    name: str = ""
+
+
+class WaypointOutcome(StrEnum):
+    """What became of a waypoint in a trial."""
+
+    PENDING = "pending"
+    REACHED = "reached"
+    SKIPPED = "skipped"
+    NOT_TARGETED = "not_targeted"
+
+
+@dataclass(slots=True)
+class WaypointRecord:
+    """Per-waypoint bookkeeping: outcome, time spent heading to it, where the robot gave up.
+
+    Args:
+        index: Position in the route (0-based).
+        outcome: Reached, skipped, still pending, or passed over by a shortcut.
+        time_on_target_s: Clock seconds spent with this waypoint as the target.
+        skip_time_s: Seconds on target when patience ran out (None unless skipped).
+        distance_m: Distance driven while this waypoint was the target.
+        energy_j: Energy spent while this waypoint was the target.
+        shortcut_target: True when it became the target through a shortcut.
+    """
+
+    index: int
+    outcome: WaypointOutcome = WaypointOutcome.PENDING
+    time_on_target_s: float = 0.0
+    skip_time_s: float | None = None
+    distance_m: float = 0.0
+    energy_j: float = 0.0
+    shortcut_target: bool = False
+
+
+Mode = Literal["route", "shortcut"]
+
+
+@dataclass(slots=True)
+class MissionState:
+    """Where the mission stands.
+
+    Args:
+        route: The waypoints, in visiting order (at least one).
+        target_index: Index of the current target; equals ``len(route)`` once complete.
+        mode: ``route`` while following waypoints in order, ``shortcut`` while heading to a shortcut.
+        target_set_time_s: Clock time at which the current target was set (patience counts from it).
+        records: One record per waypoint.
+    """
+
+    route: tuple[Waypoint, ...]
+    target_index: int = 0
+    mode: Mode = "route"
+    target_set_time_s: float = 0.0
+    records: list[WaypointRecord] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        if not self.route:
+            raise ConfigError("Expected `route` to have at least one waypoint, actually: none")
+        self.route = tuple(
+            wp if wp.name else Waypoint(wp.lat_deg, wp.lon_deg, f"WP{i + 1}")
+            for i, wp in enumerate(self.route)
+        )
+        if not self.records:
+            self.records = [WaypointRecord(i) for i in range(len(self.route))]
+
+    @classmethod
+    def start(cls, route: tuple[Waypoint, ...], now_s: float) -> MissionState:
+        """A fresh mission heading for the first waypoint from time `now_s`."""
+        return cls(route=route, target_set_time_s=now_s)
+
+    @property
+    def complete(self) -> bool:
+        """True once the final waypoint has been reached."""
+        return self.target_index >= len(self.route)
+
+    @property
+    def target(self) -> Waypoint | None:
+        """The current target waypoint (None once complete)."""
+        return None if self.complete else self.route[self.target_index]
+
+    @property
+    def is_final_target(self) -> bool:
+        """True when the current target is the last waypoint of the route."""
+        return self.target_index == len(self.route) - 1
+
+    @property
+    def patience_governed(self) -> bool:
+        """Patience applies unless the target is the final waypoint or a shortcut target."""
+        return not self.complete and not self.is_final_target and self.mode == "route"
+
+    def time_on_target(self, now_s: float) -> float:
+        """Seconds since the current target was set."""
+        return now_s - self.target_set_time_s
+
+    def _close_target(self, now_s: float, outcome: WaypointOutcome) -> WaypointRecord:
+        record = self.records[self.target_index]
+        record.outcome = outcome
+        record.time_on_target_s = self.time_on_target(now_s)
+        return record
+
+    def mark_reached(self, now_s: float) -> WaypointRecord:
+        """Record arrival at the current target and move on to the next waypoint in order."""
+        record = self._close_target(now_s, WaypointOutcome.REACHED)
+        self.target_index += 1
+        self.mode = "route"
+        self.target_set_time_s = now_s
+        return record
+
+    def mark_skipped(self, now_s: float, new_target_index: int) -> WaypointRecord:
+        """Give up on the current target and head for the later waypoint `new_target_index`."""
+        if not self.target_index < new_target_index < len(self.route):
+            raise ConfigError(
+                f"Expected a shortcut target after {self.target_index} and before "
+                f"{len(self.route)}, actually: {new_target_index}"
+            )
+        record = self._close_target(now_s, WaypointOutcome.SKIPPED)
+        record.skip_time_s = record.time_on_target_s
+        for passed in self.records[self.target_index + 1 : new_target_index]:
+            passed.outcome = WaypointOutcome.NOT_TARGETED
+        self.target_index = new_target_index
+        self.records[new_target_index].shortcut_target = True
+        self.mode = "shortcut"
+        self.target_set_time_s = now_s
+        return record
+
+    def accumulate(self, distance_m: float, energy_j: float) -> None:
+        """Charge distance and energy driven since the last step to the current target."""
+        if not self.complete:
+            record = self.records[self.target_index]
+            record.distance_m += distance_m
+            record.energy_j += energy_j

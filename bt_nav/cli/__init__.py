@@ -1,0 +1,1 @@
+"""The `bt-nav` command line: one module per command group, merged in `main`."""

@@ -1,0 +1,56 @@
+"""Entry point of `bt-nav`: builds the Typer app and turns bt_nav errors into plain lines and exit 2."""
+
+from __future__ import annotations
+
+import sys
+from typing import Annotated
+
+import typer
+
+from bt_nav import __version__
+from bt_nav.errors import BtNavError, FileLoadError
+
+app = typer.Typer(
+    name="bt-nav",
+    help="Behaviour-tree GPS navigation with neuromodulated patience.",
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    add_completion=False,
+)
+
+
+def _version(value: bool) -> None:
+    if value:
+        typer.echo(f"bt-nav {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    version: Annotated[
+        bool,
+        typer.Option("--version", callback=_version, is_eager=True, help="Print the version."),
+    ] = False,
+) -> None:
+    """Behaviour-tree GPS navigation with neuromodulated patience."""
+
+
+def report_error(error: BtNavError) -> None:
+    """Print a bt_nav error as one line per problem on stderr."""
+    if isinstance(error, FileLoadError):
+        for problem in error.problems:
+            print(str(problem), file=sys.stderr)
+    else:
+        print(f"error: {error}", file=sys.stderr)
+
+
+def main() -> None:
+    """Run the CLI; a bt_nav error prints plainly and exits 2, never with a traceback."""
+    try:
+        app()
+    except BtNavError as error:
+        report_error(error)
+        sys.exit(2)
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        sys.exit(130)

@@ -1,0 +1,1 @@
+"""Drivers: the simulator and the real robot behind one `Driver` protocol."""

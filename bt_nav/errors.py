@@ -1,0 +1,72 @@
+"""The bt_nav error hierarchy: every fault a user can cause or meet is one of these.
+
+The CLI translates them once, at its boundary, into one plain line per problem and a non-zero exit.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+
+class BtNavError(Exception):
+    """Base of every error bt_nav raises on purpose."""
+
+
+class ConfigError(BtNavError):
+    """A parameter or configuration value is invalid; the message names the field and the value."""
+
+
+@dataclass(frozen=True, slots=True)
+class SourceLocation:
+    """A place in a source file, 1-based, as editors and compilers print it."""
+
+    path: str
+    line: int
+    column: int
+
+    def __str__(self) -> str:
+        return f"{self.path}:{self.line}:{self.column}"
+
+
+@dataclass(frozen=True, slots=True)
+class LocatedProblem:
+    """One problem found in a file, with where it is."""
+
+    location: SourceLocation
+    message: str
+
+    def __str__(self) -> str:
+        return f"{self.location}: {self.message}"
+
+
+class FileLoadError(BtNavError):
+    """A user file (mission, world) has one or more problems; all of them are carried at once."""
+
+    def __init__(self, problems: Sequence[LocatedProblem]) -> None:
+        self.problems = tuple(problems)
+        super().__init__("\n".join(str(p) for p in self.problems))
+
+
+class TreeLoadError(FileLoadError):
+    """A mission/tree file is malformed or invalid."""
+
+
+class WorldLoadError(FileLoadError):
+    """A simulator world file is malformed or invalid."""
+
+
+class DriverError(BtNavError):
+    """A driver (serial link, sensor bridge, simulator) failed; the message names the port or device."""
+
+
+class DriverTimeout(DriverError):
+    """A request to a device got no answer in time; the message names the command."""
+
+
+class BehaviourError(BtNavError):
+    """A behaviour raised while the tree was ticking; the message names the behaviour."""
+
+    def __init__(self, behaviour_name: str, cause: BaseException) -> None:
+        self.behaviour_name = behaviour_name
+        super().__init__(f"behaviour '{behaviour_name}' raised {type(cause).__name__}: {cause}")
