@@ -1,0 +1,142 @@
+"""Navigation maths on WGS84: geodesics, a local metric frame, magnetic declination, angles.
+
+Geodesics come from geographiclib (Karney's algorithms, the field's standard) and declination from
+the World Magnetic Model 2025 via pygeomag, as DESIGN.md §4 requires: no flat-earth shortcuts.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import TYPE_CHECKING
+
+import numpy as np
+import numpy.typing as npt
+from geographiclib.geodesic import Geodesic
+
+if TYPE_CHECKING:
+    from pygeomag import GeoMag
+
+_WGS84 = Geodesic.WGS84
+_DIST_AZ = Geodesic.DISTANCE | Geodesic.AZIMUTH
+
+
+def distance_m(lat1_deg: float, lon1_deg: float, lat2_deg: float, lon2_deg: float) -> float:
+    """Geodesic distance between two points on WGS84, in metres."""
+    return float(_WGS84.Inverse(lat1_deg, lon1_deg, lat2_deg, lon2_deg, _DIST_AZ)["s12"])
+
+
+def bearing_deg(lat1_deg: float, lon1_deg: float, lat2_deg: float, lon2_deg: float) -> float:
+    """Forward azimuth from point 1 to point 2 at point 1, clockwise from true north, in [0, 360)."""
+    return wrap_360(_WGS84.Inverse(lat1_deg, lon1_deg, lat2_deg, lon2_deg, _DIST_AZ)["azi1"])
+
+
+def distance_and_bearing(
+    lat1_deg: float, lon1_deg: float, lat2_deg: float, lon2_deg: float
+) -> tuple[float, float]:
+    """Distance (m) and forward azimuth (deg, [0, 360)) from point 1 to point 2, in one solve."""
+    solution = _WGS84.Inverse(lat1_deg, lon1_deg, lat2_deg, lon2_deg, _DIST_AZ)
+    return float(solution["s12"]), wrap_360(solution["azi1"])
+
+
+def wrap_360(angle_deg: float) -> float:
+    """Wrap an angle to [0, 360)."""
+    wrapped = math.fmod(angle_deg, 360.0)
+    if wrapped < 0.0:
+        wrapped += 360.0
+    return 0.0 if wrapped >= 360.0 else wrapped
+
+
+def wrap_180(angle_deg: float) -> float:
+    """Wrap an angle to (-180, 180]."""
+    wrapped = wrap_360(angle_deg)
+    return wrapped - 360.0 if wrapped > 180.0 else wrapped
+
+
+def signed_turn_deg(from_heading_deg: float, to_heading_deg: float) -> float:
+    """The shortest turn from one heading to another: positive clockwise (right), in (-180, 180]."""
+    return wrap_180(to_heading_deg - from_heading_deg)
+
+
+@dataclass(frozen=True, slots=True)
+class LocalFrame:
+    """A local east-north-up frame tangent to WGS84 at a reference point, for the simulator.
+
+    Points within a park (a few hundred metres) map to metres with sub-millimetre error; the
+    conversion uses the ellipsoid's radii of curvature at the reference latitude.
+
+    Args:
+        lat0_deg: Reference latitude in degrees.
+        lon0_deg: Reference longitude in degrees.
+    """
+
+    lat0_deg: float
+    lon0_deg: float
+
+    @property
+    def _metres_per_degree(self) -> tuple[float, float]:
+        a, f = _WGS84.a, _WGS84.f
+        e2 = f * (2.0 - f)
+        phi = math.radians(self.lat0_deg)
+        w = math.sqrt(1.0 - e2 * math.sin(phi) ** 2)
+        meridional = a * (1.0 - e2) / w**3
+        prime_vertical = a / w
+        return math.radians(prime_vertical * math.cos(phi)), math.radians(meridional)
+
+    def to_enu(
+        self, lat_deg: npt.ArrayLike, lon_deg: npt.ArrayLike
+    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+        """Project latitude/longitude (degrees) to east/north metres from the reference point."""
+        m_east, m_north = self._metres_per_degree
+        east = (np.asarray(lon_deg, dtype=float) - self.lon0_deg) * m_east
+        north = (np.asarray(lat_deg, dtype=float) - self.lat0_deg) * m_north
+        return east, north
+
+    def to_geodetic(
+        self, east_m: npt.ArrayLike, north_m: npt.ArrayLike
+    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+        """Inverse of `to_enu`: east/north metres back to latitude/longitude in degrees."""
+        m_east, m_north = self._metres_per_degree
+        lat = self.lat0_deg + np.asarray(north_m, dtype=float) / m_north
+        lon = self.lon0_deg + np.asarray(east_m, dtype=float) / m_east
+        return lat, lon
+
+
+@lru_cache(maxsize=1)
+def _geomag() -> GeoMag:
+    from pygeomag import GeoMag  # imported lazily: its coefficient load is slow
+
+    return GeoMag()
+
+
+def decimal_year(when: dt.date | dt.datetime) -> float:
+    """A date as a decimal year (2026-07-02 -> about 2026.5), as the WMM expects."""
+    day = when.date() if isinstance(when, dt.datetime) else when
+    start = dt.date(day.year, 1, 1)
+    length = (dt.date(day.year + 1, 1, 1) - start).days
+    return day.year + (day - start).days / length
+
+
+@lru_cache(maxsize=4096)
+def _declination_cached(lat_q: float, lon_q: float, year_q: float) -> float:
+    return float(_geomag().calculate(glat=lat_q, glon=lon_q, alt=0.0, time=year_q).d)
+
+
+def declination_deg(lat_deg: float, lon_deg: float, when: dt.date | dt.datetime) -> float:
+    """Magnetic declination (east positive) from WMM2025 at a place and date, in degrees.
+
+    Results are cached on a 0.01° / 0.01-year grid (about 1 km and 4 days), far finer than the
+    model's own variation, so a control loop can call this on every fix.
+    """
+    return _declination_cached(
+        round(lat_deg, 2), round(lon_deg, 2), round(decimal_year(when), 2)
+    )
+
+
+def true_heading_deg(
+    magnetic_deg: float, lat_deg: float, lon_deg: float, when: dt.date | dt.datetime
+) -> float:
+    """True heading = magnetic heading + declination, wrapped to [0, 360)."""
+    return wrap_360(magnetic_deg + declination_deg(lat_deg, lon_deg, when))
