@@ -130,9 +130,7 @@ def declination_deg(lat_deg: float, lon_deg: float, when: dt.date | dt.datetime)
     Results are cached on a 0.01° / 0.01-year grid (about 1 km and 4 days), far finer than the
     model's own variation, so a control loop can call this on every fix.
     """
-    return _declination_cached(
-        round(lat_deg, 2), round(lon_deg, 2), round(decimal_year(when), 2)
-    )
+    return _declination_cached(round(lat_deg, 2), round(lon_deg, 2), round(decimal_year(when), 2))
 
 
 def true_heading_deg(

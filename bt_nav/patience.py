@@ -9,8 +9,8 @@ Everything is computed in log space, so S stays exact far into its tail.
 from __future__ import annotations
 
 import math
-from functools import lru_cache
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Literal
 
 import numpy as np
