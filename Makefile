@@ -23,7 +23,7 @@ lint: $(STAMP)
 	$(BIN)/mypy bt_nav
 
 test: lint
-	$(BIN)/pytest
+	$(BIN)/pytest -n auto
 
 bench: $(STAMP)
 	for b in benchmarks/*.py; do $(BIN)/python $$b; done

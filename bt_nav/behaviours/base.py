@@ -1,0 +1,72 @@
+"""What every bt_nav behaviour shares: the injected clock and random streams, and blackboard access."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import py_trees
+from py_trees.common import Access
+
+from bt_nav.blackboard.events import EventLog
+from bt_nav.blackboard.keys import EVENTS
+from bt_nav.clock import Clock
+from bt_nav.errors import ConfigError
+from bt_nav.randomness import RandomStreams
+
+
+def take_clock(behaviour: py_trees.behaviour.Behaviour, kwargs: dict[str, Any]) -> Clock:
+    """The `clock` passed to `tree.setup(clock=...)`; behaviours never read the system time."""
+    clock = kwargs.get("clock")
+    if not isinstance(clock, Clock):
+        raise ConfigError(f"behaviour '{behaviour.name}' needs setup(clock=...), actually got: {clock!r}")
+    return clock
+
+
+def take_streams(behaviour: py_trees.behaviour.Behaviour, kwargs: dict[str, Any]) -> RandomStreams:
+    """The `streams` passed to `tree.setup(streams=...)`, the source of every random draw."""
+    streams = kwargs.get("streams")
+    if not isinstance(streams, RandomStreams):
+        raise ConfigError(f"behaviour '{behaviour.name}' needs setup(streams=...), actually got: {streams!r}")
+    return streams
+
+
+class NavBehaviour(py_trees.behaviour.Behaviour):
+    """A behaviour with a blackboard client, the injected clock, and the event log.
+
+    Subclasses declare their keys with `self.reads(...)` / `self.writes(...)` in `__init__`.
+
+    Args:
+        name: The node's name in the tree.
+    """
+
+    def __init__(self, name: str) -> None:
+        super().__init__(name=name)
+        self.board = self.attach_blackboard_client(name=name)
+        self.board.register_key(EVENTS, access=Access.READ)
+        self.clock: Clock | None = None
+        self.feedback_message = "not yet ticked"
+
+    def reads(self, *keys: str) -> None:
+        """Declare blackboard keys this behaviour reads."""
+        for key in keys:
+            self.board.register_key(key, access=Access.READ)
+
+    def writes(self, *keys: str) -> None:
+        """Declare blackboard keys this behaviour writes."""
+        for key in keys:
+            self.board.register_key(key, access=Access.WRITE)
+
+    def setup(self, **kwargs: Any) -> None:
+        """Take the clock from the tree's setup arguments."""
+        self.clock = take_clock(self, kwargs)
+
+    def now(self) -> float:
+        """Current clock time in seconds."""
+        if self.clock is None:
+            raise ConfigError(f"behaviour '{self.name}' was ticked before setup(clock=...)")
+        return self.clock.now()
+
+    def emit(self, event: str, **fields: Any) -> None:
+        """Append an event at the current clock time to the blackboard's event log."""
+        log: EventLog = self.board.get(EVENTS)
+        log.emit(self.now(), event, behaviour=self.name, **fields)

@@ -1,0 +1,84 @@
+"""GoToWaypoint: steer toward the current target by GPS bearing vs true heading (DESIGN.md §3-§4)."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from py_trees.common import Status
+
+from bt_nav import geo
+from bt_nav.behaviours.base import NavBehaviour
+from bt_nav.behaviours.navigation import TargetTracker
+from bt_nav.blackboard import keys
+from bt_nav.blackboard.command import MotorCommand, PulseMap
+from bt_nav.blackboard.mission import MissionState
+from bt_nav.blackboard.sensors import GpsFix, Heading
+from bt_nav.errors import ConfigError
+from bt_nav.policies.steering import BangBangSteering, ProportionalSteering
+
+
+class GoToWaypoint(NavBehaviour):
+    """Drive toward the mission's current target; SUCCESS on the first fix inside the arrival radius.
+
+    RUNNING while driving. With no fix younger than `max_fix_age_s` (or no heading) it commands a stop
+    and stays RUNNING: the robot waits for the sensors rather than driving blind. FAILURE only when
+    there is no target (the mission is complete).
+
+    Args:
+        name: Node name.
+        arrival_radius_m: A fix this close to the target (geodesic) counts as arrival.
+        max_fix_age_s: Oldest GPS fix (clock seconds) still trusted for steering.
+        throttle: Which named throttle pulse to drive at (`slow` or `fast`).
+        steering: The steering law (bang-bang with a 10° dead band by default).
+        pulses: The robot's RC pulse map.
+    """
+
+    def __init__(
+        self,
+        name: str = "GoToWaypoint",
+        arrival_radius_m: float = 20.0,
+        max_fix_age_s: float = 3.0,
+        throttle: Literal["slow", "fast"] = "slow",
+        steering: BangBangSteering | ProportionalSteering | None = None,
+        pulses: PulseMap | None = None,
+    ) -> None:
+        super().__init__(name)
+        if not arrival_radius_m > 0.0:
+            raise ConfigError(f"Expected `arrival_radius_m` > 0, actually: {arrival_radius_m}")
+        if not max_fix_age_s > 0.0:
+            raise ConfigError(f"Expected `max_fix_age_s` > 0, actually: {max_fix_age_s}")
+        self.arrival_radius_m = arrival_radius_m
+        self.max_fix_age_s = max_fix_age_s
+        self.pulses = pulses or PulseMap()
+        self.throttle_us = (
+            self.pulses.throttle_fast_us if throttle == "fast" else self.pulses.throttle_slow_us
+        )
+        self.steering = steering or BangBangSteering()
+        self.tracker = TargetTracker()
+        self.reads(keys.GPS, keys.HEADING, keys.MISSION)
+        self.writes(keys.MOTOR)
+
+    def update(self) -> Status:
+        """Arrive, steer, or wait for a fresh fix."""
+        mission: MissionState = self.board.get(keys.MISSION)
+        target = mission.target
+        if target is None:
+            self.feedback_message = "no target: mission complete"
+            return Status.FAILURE
+        fix: GpsFix | None = self.board.get(keys.GPS)
+        heading: Heading | None = self.board.get(keys.HEADING)
+        if fix is None or heading is None or self.now() - fix.time_s > self.max_fix_age_s:
+            self._command(self.pulses.throttle_stop_us, self.pulses.steer_none_us)
+            self.feedback_message = f"stopped: no fresh GPS fix for {target.name}"
+            return Status.RUNNING
+        located = self.tracker.locate(fix, target)
+        if located.distance_m < self.arrival_radius_m:
+            self.feedback_message = f"arrived at {target.name} ({located.distance_m:.1f} m)"
+            return Status.SUCCESS
+        turn = geo.signed_turn_deg(heading.true_deg, located.bearing_deg)
+        self._command(self.throttle_us, self.steering.steering_us(turn, self.pulses))
+        self.feedback_message = f"{target.name}: {located.distance_m:.1f} m, turn {turn:+.0f}°"
+        return Status.RUNNING
+
+    def _command(self, throttle_us: int, steering_us: int) -> None:
+        self.board.set(keys.MOTOR, MotorCommand(throttle_us, steering_us, self.name))

@@ -1,0 +1,88 @@
+"""PatienceTimeout: a stochastic decorator that gives up on a target as p(wait|t) says (DESIGN.md §2-§3)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import py_trees
+from py_trees.common import Access, Status
+
+from bt_nav.behaviours.base import take_clock, take_streams
+from bt_nav.blackboard import keys
+from bt_nav.blackboard.events import EventLog
+from bt_nav.blackboard.mission import MissionState
+from bt_nav.clock import Clock
+from bt_nav.errors import ConfigError
+from bt_nav.patience import PatienceDecision, PatienceModel
+
+
+class PatienceTimeout(py_trees.decorators.Decorator):
+    """Fail the child when patience runs out on a patience-governed target; pass through otherwise.
+
+    While the child is RUNNING and the target is neither the final waypoint nor a shortcut target, the
+    decorator asks the patience decision "quit now?" with the clock time since the target was set. On
+    "quit" it stops the child and returns FAILURE (the parent then chooses a shortcut). The decision
+    restarts whenever the target changes (arrival or skip). Every draw is logged as an event.
+
+    Args:
+        child: The behaviour that drives to the target.
+        model: The patience parameters (serotonin level, interval, mode).
+        name: Node name.
+    """
+
+    def __init__(
+        self, child: py_trees.behaviour.Behaviour, model: PatienceModel, name: str = "PatienceTimeout"
+    ) -> None:
+        super().__init__(name=name, child=child)
+        self.model = model
+        self.board = self.attach_blackboard_client(name=name)
+        self.board.register_key(keys.MISSION, access=Access.READ)
+        self.board.register_key(keys.EVENTS, access=Access.READ)
+        self.board.register_key(keys.PATIENCE, access=Access.WRITE)
+        self.clock: Clock | None = None
+        self.decision: PatienceDecision | None = None
+        self._target_key: tuple[int, float] | None = None
+        self.feedback_message = "not yet ticked"
+
+    def setup(self, **kwargs: Any) -> None:
+        """Take the clock and this node's random stream from the tree's setup arguments."""
+        self.clock = take_clock(self, kwargs)
+        self.decision = self.model.decision(take_streams(self, kwargs).generator(f"patience/{self.name}"))
+
+    def update(self) -> Status:
+        """Pass the child's status through, or FAILURE when a decision instant says give up."""
+        if self.clock is None or self.decision is None:
+            raise ConfigError(f"behaviour '{self.name}' was ticked before setup(clock=..., streams=...)")
+        mission: MissionState = self.board.get(keys.MISSION)
+        self._follow_target(mission)
+        if self.decorated.status != Status.RUNNING or not mission.patience_governed:
+            self.feedback_message = "exempt from patience" if not mission.patience_governed else "passing"
+            return self.decorated.status
+        elapsed = mission.time_on_target(self.clock.now())
+        drawn = len(self.decision.draws)
+        quit_now = self.decision.should_quit(elapsed)
+        self._log_draws(drawn, mission)
+        if quit_now:
+            self.feedback_message = f"patience ran out after {self.decision.quit_time_s:.0f} s"
+            return Status.FAILURE
+        self.feedback_message = f"waiting {elapsed:.0f} s, p(wait)={self.decision.survival_at(elapsed):.3f}"
+        return Status.RUNNING
+
+    def _follow_target(self, mission: MissionState) -> None:
+        """Restart the decision when the target changes (the clock restarts on arrival and on skip)."""
+        assert self.decision is not None
+        target_key = (mission.target_index, mission.target_set_time_s)
+        if target_key != self._target_key:
+            self._target_key = target_key
+            self.decision.reset()
+            self.board.set(keys.PATIENCE, self.decision)
+
+    def _log_draws(self, already_logged: int, mission: MissionState) -> None:
+        assert self.decision is not None and self.clock is not None
+        log: EventLog = self.board.get(keys.EVENTS)
+        target = mission.target_index
+        for draw in self.decision.draws[already_logged:]:
+            fields = {"waypoint": target, "elapsed_s": draw.t_s, "survival": draw.survival, "u": draw.u}
+            log.emit(self.clock.now(), "patience_draw", **fields)
+            if draw.quit:
+                log.emit(self.clock.now(), "skip", behaviour=self.name, **fields)

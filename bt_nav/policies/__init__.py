@@ -1,0 +1,1 @@
+"""Policies: decision laws the behaviours apply (steering laws, learned road-following networks)."""
