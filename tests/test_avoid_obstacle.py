@@ -60,6 +60,20 @@ def test_reflex_succeeds_once_clear_and_logs_each_new_side_once() -> None:
     assert [e.fields["side"] for e in harness.events_named("obstacle")] == ["left", "right"]
 
 
+def test_a_lasting_centre_block_turns_toward_the_clearer_side() -> None:
+    harness = BehaviourHarness(AvoidObstacle(escape_after_s=2.0), period_s=0.5)
+    expect_statuses(harness, [(lambda h: h.sonar(0.2, 0.2, 0.1), Status.RUNNING)] * 4)
+    assert harness.command.is_neutral
+    harness.tick()
+    assert (harness.command.throttle_us, harness.command.steering_us) == (1600, 1400)
+    assert [e.fields["side"] for e in harness.events_named("obstacle")] == ["centre", "escape_left"]
+    paper = BehaviourHarness(AvoidObstacle(escape_after_s=None))
+    paper.sonar(FAR, 0.1, FAR)
+    for _ in range(600):
+        paper.tick()
+    assert paper.command.is_neutral
+
+
 def test_reflex_overrides_navigation_in_the_mission_tree() -> None:
     route = line_route(3)
     harness = BehaviourHarness(create_mission_tree(PatienceModel.for_serotonin("low")), route=route)

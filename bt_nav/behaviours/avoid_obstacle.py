@@ -53,27 +53,40 @@ class ObstacleAhead(NavBehaviour):
 class AvoidObstacle(NavBehaviour):
     """Override navigation while an obstacle is close; RUNNING while avoiding, SUCCESS once clear.
 
-    Centre obstacle -> stop; left -> slow + sharp right; right -> slow + sharp left.
+    Centre obstacle -> stop; left -> slow + sharp right; right -> slow + sharp left (the lab robot's
+    rule). A static obstacle dead ahead would hold the robot forever, so after `escape_after_s` of a
+    continuous centre block the robot turns sharply toward the side with more clearance; set it to
+    None for the paper's pure stop.
 
     Args:
         name: Node name.
         threshold_m: Range below which an echo counts as an obstacle, in metres (10 in by default).
+        escape_after_s: Clock seconds stopped at a centre obstacle before turning away (None: never).
         pulses: The robot's RC pulse map.
     """
 
     def __init__(
-        self, name: str = "AvoidObstacle", threshold_m: float = TEN_INCHES_M, pulses: PulseMap | None = None
+        self,
+        name: str = "AvoidObstacle",
+        threshold_m: float = TEN_INCHES_M,
+        escape_after_s: float | None = 3.0,
+        pulses: PulseMap | None = None,
     ) -> None:
         super().__init__(name)
         self.threshold_m = _check_threshold(threshold_m)
+        if escape_after_s is not None and not escape_after_s >= 0.0:
+            raise ConfigError(f"Expected `escape_after_s` >= 0 or None, actually: {escape_after_s}")
+        self.escape_after_s = escape_after_s
         self.pulses = pulses or PulseMap()
         self._last_side: str | None = None
+        self._blocked_since_s: float | None = None
         self.reads(keys.SONAR)
         self.writes(keys.MOTOR)
 
     def initialise(self) -> None:
         """A new avoidance episode: the next obstacle seen is logged."""
         self._last_side = None
+        self._blocked_since_s = None
 
     def update(self) -> Status:
         """Command the reflex for the side that sees the obstacle."""
@@ -82,17 +95,25 @@ class AvoidObstacle(NavBehaviour):
         if side is None:
             self.feedback_message = "clear"
             return Status.SUCCESS
+        assert sonar is not None
+        if side == "centre":
+            self._blocked_since_s = self._blocked_since_s if self._blocked_since_s is not None else self.now()
+            if self.escape_after_s is not None and self.now() - self._blocked_since_s >= self.escape_after_s:
+                side = "escape_left" if sonar.left_m > sonar.right_m else "escape_right"
+        else:
+            self._blocked_since_s = None
         p = self.pulses
         throttle, steering = {
             "centre": (p.throttle_stop_us, p.steer_none_us),
             "left": (p.throttle_slow_us, p.steer_sharp_right_us),
             "right": (p.throttle_slow_us, p.steer_sharp_left_us),
+            "escape_left": (p.throttle_slow_us, p.steer_sharp_left_us),
+            "escape_right": (p.throttle_slow_us, p.steer_sharp_right_us),
         }[side]
         self.board.set(keys.MOTOR, MotorCommand(throttle, steering, self.name))
         if side != self._last_side:
-            assert sonar is not None
             ranges = {"left_m": sonar.left_m, "centre_m": sonar.centre_m, "right_m": sonar.right_m}
             self.emit("obstacle", side=side, **ranges)
             self._last_side = side
-        self.feedback_message = f"avoiding obstacle {side}"
+        self.feedback_message = f"avoiding obstacle: {side}"
         return Status.RUNNING

@@ -1,0 +1,143 @@
+"""The simulator behind the `Driver` protocol: physics follows the injected clock.
+
+Each `read()` advances the simulation from where it stopped up to `clock.now()` in fixed physics
+steps, holding the last command, and returns what the robot's sensors would show: the latest GPS fix
+(``fresh`` only when a new one arrived since the previous read), the compass heading with the
+declination added back as on the robot, the sonar ranges in metres, a camera frame when a camera is
+attached, odometry and ground truth for logs.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+
+from bt_nav.blackboard.command import MotorCommand
+from bt_nav.blackboard.sensors import (
+    CameraFrame,
+    GpsFix,
+    Heading,
+    Odometry,
+    SensorSnapshot,
+    SonarRanges,
+)
+from bt_nav.clock import Clock, SimClock
+from bt_nav.geo import true_heading_deg
+from bt_nav.sim.robot import RobotConfig
+from bt_nav.sim.simulation import GpsReading, SensorsConfig, Simulation
+
+
+class SimDriver:
+    """A `Driver` over a `Simulation`, stepped to the clock's time on every read.
+
+    Args:
+        simulation: The simulation to drive (its time must not be ahead of the clock).
+        clock: The clock the control loop runs on (usually a `SimClock`).
+    """
+
+    def __init__(self, simulation: Simulation, clock: Clock) -> None:
+        self.simulation = simulation
+        self.clock = clock
+        self._command = MotorCommand.neutral("setup")
+        self._fixes_seen = 0
+        self._last_fix: GpsReading | None = None
+
+    @classmethod
+    def for_world(
+        cls,
+        world_name: str,
+        route: str | None = None,
+        seed: int = 0,
+        clock: Clock | None = None,
+        robot: RobotConfig | None = None,
+        sensors: SensorsConfig | None = None,
+        camera: bool = False,
+    ) -> SimDriver:
+        """A driver for a named world (or world file) with a fresh `SimClock` unless one is given.
+
+        Args:
+            world_name: Name or path of a world (see `bt_nav.sim.world.load_world`).
+            route: Route whose start pose to take (the world's default if None).
+            seed: The trial's seed.
+            clock: The control loop's clock (a new `SimClock` at 0 s if None).
+            robot: Robot parameters (defaults if None).
+            sensors: Sensor settings (defaults if None).
+            camera: Attach the forward camera (seeded from the trial's camera stream).
+        """
+        from bt_nav.sim.camera import Camera
+        from bt_nav.sim.world import load_world
+
+        world = load_world(world_name)
+        simulation = Simulation(world, route, robot, sensors, seed)
+        if camera:
+            simulation.camera = Camera(world, seed=simulation.camera_seed)
+        return cls(simulation, clock if clock is not None else SimClock())
+
+    @property
+    def last_command(self) -> MotorCommand:
+        """The command the simulated robot is holding."""
+        return self._command
+
+    def setup(self) -> None:
+        """Put the outputs at neutral."""
+        self._command = MotorCommand.neutral("setup")
+
+    def read(self) -> SensorSnapshot:
+        """Advance physics to the clock's time under the last command and read every sensor."""
+        now = self.clock.now()
+        self.simulation.advance_to(now, self._command)
+        return SensorSnapshot(
+            time_s=now,
+            gps=self._gps(),
+            heading=self._heading(),
+            sonar=self._sonar(),
+            camera=self._camera(),
+            odometry=Odometry(*self.simulation.odometry),
+            truth=self.simulation.truth(),
+        )
+
+    def command(self, command: MotorCommand) -> None:
+        """Hold `command` from now until the next one."""
+        self._command = command
+
+    def stop(self) -> None:
+        """Command neutral throttle and steering."""
+        self._command = MotorCommand.neutral("stop")
+
+    def close(self) -> None:
+        """Leave the motors neutral; the simulation holds no external resources."""
+        self.stop()
+
+    def _gps(self) -> GpsFix | None:
+        reading = self.simulation.gps_fix
+        if reading is None:
+            return None
+        fresh = reading.count > self._fixes_seen
+        self._fixes_seen = reading.count
+        self._last_fix = reading
+        return GpsFix(reading.lat_deg, reading.lon_deg, reading.accuracy_m, reading.time_s, fresh)
+
+    def _heading(self) -> Heading:
+        magnetic_deg, time_s = self.simulation.compass
+        lat, lon = self._declination_place()
+        true_deg = true_heading_deg(magnetic_deg, lat, lon, self._date())
+        return Heading(magnetic_deg, true_deg, time_s)
+
+    def _declination_place(self) -> tuple[float, float]:
+        """Where to evaluate declination: the last fix, else the world's reference point."""
+        if self._last_fix is not None:
+            return self._last_fix.lat_deg, self._last_fix.lon_deg
+        frame = self.simulation.world.frame
+        return frame.lat0_deg, frame.lon0_deg
+
+    def _date(self) -> dt.date:
+        return self.simulation.world.date
+
+    def _sonar(self) -> SonarRanges:
+        _, (left, centre, right), time_s = self.simulation.sonar
+        return SonarRanges(left, centre, right, time_s)
+
+    def _camera(self) -> CameraFrame | None:
+        image = self.simulation.camera_image
+        if image is None:
+            return None
+        return CameraFrame(image.image_rgb, image.time_s, image.road_mask)

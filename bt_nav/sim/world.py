@@ -1,0 +1,475 @@
+"""Simulator worlds: a park's geometry and parameters, loaded from data files, queried in metres.
+
+A world is a folder holding ``world.yaml`` (parameters) and ``world.geojson`` (geometry in WGS84);
+`bt_nav.sim.world_files` documents both formats. `load_world` projects the geometry into the world's
+local east-north-up frame (`bt_nav.geo.LocalFrame`) and rasterises it, so that the queries the
+simulator makes every step (`World.terrain_at`, `World.on_sidewalk`, `World.gps_quality_at`) are one
+array lookup per point. Every query takes numpy arrays (or scalars) of east/north metres and returns
+arrays of the same shape.
+
+The shipped worlds live in ``bt_nav/worlds/<name>/``; a user adds one by writing such a folder and
+passing its path.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import itertools
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from functools import lru_cache
+from importlib import resources
+from pathlib import Path
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+
+from bt_nav.blackboard.mission import Waypoint
+from bt_nav.errors import ConfigError, LocatedProblem, SourceLocation, WorldLoadError
+from bt_nav.geo import LocalFrame
+from bt_nav.sim.world_files import (
+    BowlElevation,
+    GpsZoneFeature,
+    WorldConfig,
+    WorldFeatures,
+    read_world_geojson,
+    read_world_yaml,
+)
+
+FloatArray = npt.NDArray[np.float64]
+SUBPIXEL_BITS = 4  # cv2 drawing with 1/16-pixel vertex precision
+
+
+@dataclass(frozen=True, slots=True)
+class TerrainClass:
+    """A ground surface and how the robot fares on it.
+
+    Args:
+        name: Class name as used in world files (``sidewalk``, ``grass``, ...).
+        rolling_resistance: Rolling-resistance coefficient Crr (dimensionless; force = Crr m g).
+        max_speed_mps: Top speed on this surface, m/s.
+        turn_efficiency: Fraction (0-1) of the commanded yaw rate that a skid-steer base achieves.
+        slip: Longitudinal wheel slip, fraction (0-1) of wheel speed lost.
+    """
+
+    name: str
+    rolling_resistance: float
+    max_speed_mps: float
+    turn_efficiency: float
+    slip: float
+
+
+@dataclass(frozen=True, slots=True)
+class Pose:
+    """A planar pose in a world's local frame.
+
+    Args:
+        east_m: East of the frame's reference point, metres.
+        north_m: North of the frame's reference point, metres.
+        heading_deg: Heading clockwise from true north, degrees in [0, 360).
+    """
+
+    east_m: float
+    north_m: float
+    heading_deg: float
+
+
+@dataclass(frozen=True, slots=True)
+class GpsQuality:
+    """GPS error parameters at a set of points (arrays of the query's shape).
+
+    Args:
+        sigma_m: Standard deviation of the first-order Gauss-Markov error, per axis (east and north
+            each), metres; the horizontal RMS error is ``sqrt(2) * sigma_m``.
+        tau_s: Time constant of that Gauss-Markov error, seconds.
+        white_sigma_m: Standard deviation of the white noise added to each fix, per axis, metres.
+        dropout_rate_hz: Rate at which fixes stop arriving (a Poisson rate), per second.
+        hold_prob: Probability that a fix repeats the previous one instead of a new measurement.
+    """
+
+    sigma_m: FloatArray
+    tau_s: FloatArray
+    white_sigma_m: FloatArray
+    dropout_rate_hz: FloatArray
+    hold_prob: FloatArray
+
+
+_GPS_FIELDS = ("sigma_m", "tau_s", "white_sigma_m", "dropout_rate_hz", "hold_prob")
+
+
+@dataclass(frozen=True, slots=True)
+class GridFrame:
+    """A north-up grid over a world: cell (row, col) covers east/north metres from its corner.
+
+    Row 0 is the northern edge and column 0 the western edge, as in an image of the map.
+
+    Args:
+        east_min_m: East coordinate of the western edge, metres.
+        north_max_m: North coordinate of the northern edge, metres.
+        resolution_m: Cell size, metres.
+        shape: (rows, columns).
+    """
+
+    east_min_m: float
+    north_max_m: float
+    resolution_m: float
+    shape: tuple[int, int]
+
+    def cell(
+        self, east_m: npt.ArrayLike, north_m: npt.ArrayLike
+    ) -> tuple[npt.NDArray[np.intp], npt.NDArray[np.intp], npt.NDArray[np.bool_]]:
+        """Row and column of the cell holding each point, and whether the point is on the grid."""
+        col = np.floor((np.asarray(east_m, dtype=float) - self.east_min_m) / self.resolution_m)
+        row = np.floor((self.north_max_m - np.asarray(north_m, dtype=float)) / self.resolution_m)
+        inside = (row >= 0) & (row < self.shape[0]) & (col >= 0) & (col < self.shape[1])
+        rows = np.where(inside, row, 0).astype(np.intp)
+        cols = np.where(inside, col, 0).astype(np.intp)
+        return rows, cols, inside
+
+    @property
+    def metres_to_pixels(self) -> FloatArray:
+        """3x3 affine matrix taking homogeneous (east, north, 1) to pixel (x=col, y=row, 1).
+
+        Pixel centres sit at integer coordinates, as cv2 expects.
+        """
+        inv = 1.0 / self.resolution_m
+        return np.array(
+            [
+                [inv, 0.0, -self.east_min_m * inv - 0.5],
+                [0.0, -inv, self.north_max_m * inv - 0.5],
+                [0.0, 0.0, 1.0],
+            ]
+        )
+
+    def polygon_pixels(self, points_en: FloatArray) -> npt.NDArray[np.int32]:
+        """East/north vertices (N, 2) as cv2 fixed-point pixel vertices (N, 1, 2)."""
+        homog = np.c_[points_en, np.ones(len(points_en))] @ self.metres_to_pixels.T
+        scaled = np.round(homog[:, :2] * (1 << SUBPIXEL_BITS))
+        return np.asarray(scaled, dtype=np.int32).reshape(-1, 1, 2)
+
+
+@dataclass(frozen=True, slots=True)
+class TerrainRaster:
+    """The top-down terrain map: one terrain id (`World.terrain_classes` index) per cell.
+
+    Args:
+        ids: Terrain id per cell, uint8, shape ``grid.shape``.
+        grid: Where the cells are.
+    """
+
+    ids: npt.NDArray[np.uint8]
+    grid: GridFrame
+
+
+@dataclass(frozen=True, slots=True)
+class _CompassZone:
+    east_m: float
+    north_m: float
+    radius_m: float
+    deviation_deg: float
+
+
+class World:
+    """A park: routes, start poses, terrain, elevation, GPS quality, obstacles and sidewalks.
+
+    Built by `load_world`; all geometry is in metres of the local frame ``frame`` (east, north).
+
+    Args:
+        config: The validated ``world.yaml``.
+        features: The checked ``world.geojson`` features.
+
+    Attributes:
+        name: World name.
+        title: Human-readable name.
+        frame: The local east-north-up frame tied to WGS84.
+        date: Date for magnetic declination.
+        routes: Waypoint routes by name (waypoints named ``WP1``, ``WP2``, ...).
+        starts: Start pose per route.
+        default_route: Name of the route a mission uses unless told otherwise.
+        terrain_classes: Terrain classes; a class's index is its terrain id.
+        sidewalk_id: Terrain id of paved ground (class ``sidewalk``).
+        default_terrain_id: Terrain id of the background (and of everywhere off the raster).
+        obstacle_circles: (K, 3) array: east_m, north_m, radius_m.
+        obstacle_segments: (L, 5) array: east1_m, north1_m, east2_m, north2_m, half_thickness_m.
+        sidewalk_polylines: Sidewalk centre lines, each (N, 2) east/north metres.
+        sidewalk_widths_m: Width of each sidewalk, metres.
+        bounds_m: (east_min, north_min, east_max, north_max) of the raster, metres.
+        raster: The terrain raster behind `terrain_at` and `on_sidewalk`.
+    """
+
+    def __init__(self, config: WorldConfig, features: WorldFeatures) -> None:
+        self.name = config.name
+        self.title = config.title or config.name
+        self.frame = LocalFrame(config.frame.lat0_deg, config.frame.lon0_deg)
+        self.date: dt.date = config.date
+        self.terrain_classes = tuple(
+            TerrainClass(name, c.rolling_resistance, c.max_speed_mps, c.turn_efficiency, c.slip)
+            for name, c in config.terrain_classes.items()
+        )
+        names = [c.name for c in self.terrain_classes]
+        self.sidewalk_id = names.index("sidewalk")
+        self.default_terrain_id = names.index(config.default_terrain)
+        self.routes = {
+            name: tuple(Waypoint(wp.lat_deg, wp.lon_deg, f"WP{wp.index + 1}") for wp in points)
+            for name, points in features.routes.items()
+        }
+        self.default_route = config.default_route
+        self.starts = {
+            name: self._pose(s.lat_deg, s.lon_deg, s.heading_deg) for name, s in config.starts.items()
+        }
+        self.sidewalk_polylines = tuple(self._enu(s.lonlat) for s in features.sidewalks)
+        self.sidewalk_widths_m = tuple(s.width_m for s in features.sidewalks)
+        self.obstacle_circles = _frozen(
+            np.array(
+                [[*self._enu(c.lonlat[None, :])[0], c.radius_m] for c in features.circles],
+                dtype=float,
+            ).reshape(-1, 3)
+        )
+        self.obstacle_segments = _frozen(self._segments(features))
+        self._terrain_polygons = [
+            (tuple(self._enu(ring) for ring in t.rings), names.index(t.terrain)) for t in features.terrain
+        ]
+        self.bounds_m = self._bounds(features, config.margin_m)
+        self.raster = self._rasterise(config.raster_resolution_m)
+        self._elevation = config.elevation
+        self._bowl_centre = (
+            self._pose(config.elevation.centre_lat_deg, config.elevation.centre_lon_deg, 0.0)
+            if isinstance(config.elevation, BowlElevation)
+            else None
+        )
+        self._gps_grid, self._gps_fields, self._gps_defaults = self._gps_rasters(config, features.gps_zones)
+        self._compass_zones = tuple(
+            _CompassZone(p.east_m, p.north_m, z.radius_m, z.deviation_deg)
+            for z in config.compass_interference
+            for p in (self._pose(z.lat_deg, z.lon_deg, 0.0),)
+        )
+
+    # ----------------------------------------------------------------------------------------------
+    # construction
+
+    def _enu(self, lonlat: FloatArray) -> FloatArray:
+        east, north = self.frame.to_enu(lonlat[:, 1], lonlat[:, 0])
+        return _frozen(np.stack([east, north], axis=1))
+
+    def _pose(self, lat_deg: float, lon_deg: float, heading_deg: float) -> Pose:
+        east, north = self.frame.to_enu(lat_deg, lon_deg)
+        return Pose(float(east), float(north), heading_deg)
+
+    def _segments(self, features: WorldFeatures) -> FloatArray:
+        rows = []
+        for wall in features.walls:
+            points = self._enu(wall.lonlat)
+            for a, b in itertools.pairwise(points):
+                rows.append([a[0], a[1], b[0], b[1], wall.thickness_m / 2.0])
+        return np.array(rows, dtype=float).reshape(-1, 5)
+
+    def _bounds(self, features: WorldFeatures, margin_m: float) -> tuple[float, float, float, float]:
+        clouds = [*self.sidewalk_polylines, self.obstacle_circles[:, :2]]
+        clouds += [ring for rings, _ in self._terrain_polygons for ring in rings]
+        clouds += [self._enu(ring) for z in features.gps_zones for ring in z.rings]
+        clouds += [np.array([[p.east_m, p.north_m]]) for p in self.starts.values()]
+        clouds.append(self.obstacle_segments[:, :4].reshape(-1, 2))
+        for route in self.routes.values():
+            east, north = self.frame.to_enu([w.lat_deg for w in route], [w.lon_deg for w in route])
+            clouds.append(np.stack([east, north], axis=1))
+        points = np.concatenate([c for c in clouds if len(c)])
+        lo = points.min(axis=0) - margin_m
+        hi = points.max(axis=0) + margin_m
+        return float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1])
+
+    def _grid(self, resolution_m: float) -> GridFrame:
+        e0, n0, e1, n1 = self.bounds_m
+        rows = max(1, math.ceil((n1 - n0) / resolution_m))
+        cols = max(1, math.ceil((e1 - e0) / resolution_m))
+        return GridFrame(e0, n1, resolution_m, (rows, cols))
+
+    def _rasterise(self, resolution_m: float) -> TerrainRaster:
+        grid = self._grid(resolution_m)
+        ids = np.full(grid.shape, self.default_terrain_id, dtype=np.uint8)
+        for rings, terrain_id in self._terrain_polygons:
+            polygons = [grid.polygon_pixels(ring) for ring in rings]
+            cv2.fillPoly(ids, polygons, terrain_id, cv2.LINE_8, SUBPIXEL_BITS)
+        for line, width in zip(self.sidewalk_polylines, self.sidewalk_widths_m, strict=True):
+            _fill_buffered_line(ids, grid, line, width / 2.0, self.sidewalk_id)
+        ids.setflags(write=False)
+        return TerrainRaster(ids, grid)
+
+    def _gps_rasters(
+        self, config: WorldConfig, zones: list[GpsZoneFeature]
+    ) -> tuple[GridFrame, dict[str, npt.NDArray[np.float32]], dict[str, float]]:
+        grid = self._grid(config.gps_resolution_m)
+        defaults = {name: float(getattr(config.gps, name)) for name in _GPS_FIELDS}
+        fields = {name: np.full(grid.shape, v, dtype=np.float32) for name, v in defaults.items()}
+        for zone in zones:
+            weight = self._zone_weight(grid, zone)
+            for name in _GPS_FIELDS:
+                value = getattr(zone, name)
+                target = defaults[name] if value is None else float(value)
+                blended = defaults[name] + weight * (target - defaults[name])
+                np.maximum(fields[name], blended, out=fields[name])
+        for array in fields.values():
+            array.setflags(write=False)
+        return grid, fields, defaults
+
+    def _zone_weight(self, grid: GridFrame, zone: GpsZoneFeature) -> npt.NDArray[np.float32]:
+        mask = np.zeros(grid.shape, dtype=np.uint8)
+        polygons = [grid.polygon_pixels(self._enu(ring)) for ring in zone.rings]
+        cv2.fillPoly(mask, polygons, 1, cv2.LINE_8, SUBPIXEL_BITS)
+        if zone.feather_m <= 0.0:
+            return mask.astype(np.float32)
+        padded = np.pad(mask, 1)  # so the raster's edge does not count as the zone's edge
+        depth = cv2.distanceTransform(padded, cv2.DIST_L2, 5)[1:-1, 1:-1] * grid.resolution_m
+        return np.asarray(np.clip(depth / zone.feather_m, 0.0, 1.0), dtype=np.float32)
+
+    # ----------------------------------------------------------------------------------------------
+    # queries
+
+    def terrain_at(self, east_m: npt.ArrayLike, north_m: npt.ArrayLike) -> npt.NDArray[np.int_]:
+        """Terrain id (index into `terrain_classes`) at each point; the default class off the map."""
+        rows, cols, inside = self.raster.grid.cell(east_m, north_m)
+        ids = self.raster.ids[rows, cols].astype(np.int_)
+        return np.where(inside, ids, self.default_terrain_id)
+
+    def on_sidewalk(self, east_m: npt.ArrayLike, north_m: npt.ArrayLike) -> npt.NDArray[np.bool_]:
+        """True where the ground is paved (terrain class ``sidewalk``)."""
+        return np.asarray(self.terrain_at(east_m, north_m) == self.sidewalk_id, dtype=np.bool_)
+
+    def elevation_at(self, east_m: npt.ArrayLike, north_m: npt.ArrayLike) -> FloatArray:
+        """Ground elevation at each point, metres (above sea level, as the world file sets it)."""
+        east = np.asarray(east_m, dtype=float)
+        north = np.asarray(north_m, dtype=float)
+        base = np.full(np.broadcast(east, north).shape, self._elevation.base_m)
+        if not isinstance(self._elevation, BowlElevation) or self._bowl_centre is None:
+            return base
+        r = np.hypot(east - self._bowl_centre.east_m, north - self._bowl_centre.north_m)
+        rel = np.minimum(r / self._elevation.radius_m, 1.0)
+        return base - self._elevation.depth_m * 0.5 * (1.0 + np.cos(np.pi * rel))
+
+    def gps_quality_at(self, east_m: npt.ArrayLike, north_m: npt.ArrayLike) -> GpsQuality:
+        """GPS error parameters at each point: zones blended over the world's open-sky defaults.
+
+        Overlapping zones combine by taking the larger (worse) value of each parameter.
+        """
+        rows, cols, inside = self._gps_grid.cell(east_m, north_m)
+        values = {
+            name: np.where(inside, self._gps_fields[name][rows, cols], self._gps_defaults[name]).astype(
+                np.float64
+            )
+            for name in _GPS_FIELDS
+        }
+        return GpsQuality(**values)
+
+    def magnetic_interference_deg_at(self, east_m: npt.ArrayLike, north_m: npt.ArrayLike) -> FloatArray:
+        """Local compass deviation at each point, degrees (added to the true magnetic heading).
+
+        Each interference spot contributes ``deviation * (1 - (r/R)^2)^2`` within its radius R.
+        """
+        east = np.asarray(east_m, dtype=float)
+        north = np.asarray(north_m, dtype=float)
+        total = np.zeros(np.broadcast(east, north).shape)
+        for zone in self._compass_zones:
+            rel2 = ((east - zone.east_m) ** 2 + (north - zone.north_m) ** 2) / zone.radius_m**2
+            total += zone.deviation_deg * np.clip(1.0 - rel2, 0.0, None) ** 2
+        return total
+
+
+def _fill_buffered_line(
+    image: npt.NDArray[np.uint8], grid: GridFrame, line: FloatArray, half_width_m: float, value: int
+) -> None:
+    """Set every cell whose centre lies within ``half_width_m`` of a polyline (round joints).
+
+    Distances are computed exactly, segment by segment, over each segment's bounding window.
+    """
+    res = grid.resolution_m
+    for a, b in itertools.pairwise(line):
+        lo = np.minimum(a, b) - half_width_m
+        hi = np.maximum(a, b) + half_width_m
+        c0 = max(math.floor((float(lo[0]) - grid.east_min_m) / res), 0)
+        c1 = min(math.floor((float(hi[0]) - grid.east_min_m) / res), grid.shape[1] - 1)
+        r0 = max(math.floor((grid.north_max_m - float(hi[1])) / res), 0)
+        r1 = min(math.floor((grid.north_max_m - float(lo[1])) / res), grid.shape[0] - 1)
+        east = grid.east_min_m + (np.arange(c0, c1 + 1) + 0.5) * res
+        north = grid.north_max_m - (np.arange(r0, r1 + 1) + 0.5) * res
+        pe, pn = east[None, :] - a[0], north[:, None] - a[1]
+        de, dn = b - a
+        t = np.clip((pe * de + pn * dn) / max(de * de + dn * dn, 1e-12), 0.0, 1.0)
+        inside = np.hypot(pe - t * de, pn - t * dn) <= half_width_m
+        image[r0 : r1 + 1, c0 : c1 + 1][inside] = value
+
+
+def _frozen(array: FloatArray) -> FloatArray:
+    array.setflags(write=False)
+    return array
+
+
+# --------------------------------------------------------------------------------------------------
+# loading
+
+
+def _world_folder(name_or_path: str | Path) -> Path:
+    path = Path(name_or_path)
+    if isinstance(name_or_path, str) and path.name == name_or_path and not path.exists():
+        package = Path(str(resources.files("bt_nav") / "worlds"))
+        if not (package / name_or_path).is_dir():
+            known = ", ".join(sorted(p.name for p in package.iterdir() if p.is_dir()))
+            raise ConfigError(f"unknown world '{name_or_path}'; known: {known}")
+        path = package / name_or_path
+    if not path.is_dir():
+        raise ConfigError(f"Expected a world folder, actually: '{path}'")
+    return path.resolve()
+
+
+def load_world(name_or_path: str | Path) -> World:
+    """Load a world by name (a folder under ``bt_nav/worlds/``) or from a folder path.
+
+    Loaded worlds are cached by resolved folder, so repeated loads are free; a `World` is read-only.
+
+    Args:
+        name_or_path: A shipped world's name (``encinitas``, ``aldrich``) or a folder holding
+            ``world.yaml`` and ``world.geojson``.
+
+    Returns:
+        The world.
+
+    Raises:
+        ConfigError: No such world or folder, or a file missing from it.
+        WorldLoadError: The files are malformed or inconsistent; one located problem per fault.
+    """
+    return _load_folder(_world_folder(name_or_path))
+
+
+@lru_cache(maxsize=8)
+def _load_folder(folder: Path) -> World:
+    yaml_path, geojson_path = folder / "world.yaml", folder / "world.geojson"
+    missing = [p.name for p in (yaml_path, geojson_path) if not p.is_file()]
+    if missing:
+        raise ConfigError(f"Expected '{folder}' to hold world.yaml and world.geojson, missing: {missing}")
+    config, marks = read_world_yaml(yaml_path)
+    features = read_world_geojson(geojson_path, tuple(config.terrain_classes))
+    _check_routes(config, marks, features, yaml_path)
+    return World(config, features)
+
+
+def _check_routes(
+    config: WorldConfig, marks: Mapping[tuple[str | int, ...], object], features: WorldFeatures, path: Path
+) -> None:
+    problems: list[LocatedProblem] = []
+
+    def at(key: tuple[str | int, ...], message: str) -> None:
+        mark = marks[key]
+        line, column = getattr(mark, "line", 0) + 1, getattr(mark, "column", 0) + 1
+        problems.append(LocatedProblem(SourceLocation(str(path), line, column), message))
+
+    known = ", ".join(f"'{r}'" for r in features.routes) or "none (no waypoint features)"
+    if config.default_route not in features.routes:
+        at(("default_route",), f"`default_route`: unknown route '{config.default_route}'; known: {known}")
+    for name in config.starts:
+        if name not in features.routes:
+            at(("starts", name, "<key>"), f"`starts.{name}`: unknown route '{name}'; known: {known}")
+    for name in features.routes:
+        if name not in config.starts:
+            at(("starts", "<key>"), f"`starts`: missing a start pose for route '{name}'")
+    if problems:
+        raise WorldLoadError(problems)

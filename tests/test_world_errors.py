@@ -1,0 +1,73 @@
+"""Malformed world files are rejected with every problem located as ``path:line:col: message``."""
+
+from pathlib import Path
+
+import pytest
+
+from bt_nav.errors import ConfigError, WorldLoadError
+from bt_nav.sim.world import load_world
+
+WORLDS = Path(__file__).parent / "data" / "worlds"
+
+CASES = {
+    "bad_yaml_syntax": [
+        "world.yaml:4:2: invalid YAML: expected <block end>, but found '<block mapping start>'",
+    ],
+    "bad_yaml_schema": [
+        "world.yaml:13:1: duplicate key 'default_route'",
+        "world.yaml:8:31: `terrain_classes.grass.rolling_resistance`: Input should be greater than"
+        " or equal to 0, actually: -0.08",
+        "world.yaml:9:56: `terrain_classes.sidewalk.max_speed_mps`: Input should be a valid number,"
+        " unable to parse string as a number, actually: 'fast'",
+        "world.yaml:11:54: `gps.colour`: Extra inputs are not permitted",
+        "world.yaml:15:9: `starts.line.heading_deg`: Field required",
+    ],
+    "bad_yaml_names": [
+        "world.yaml:4:18: `default_terrain`: unknown terrain class 'gravel'; known: 'grass', 'sidewalk'",
+    ],
+    "bad_json_syntax": [
+        "world.geojson:3:2: invalid JSON: expected ',' or '}', found '\"'",
+    ],
+    "bad_features": [
+        "world.geojson:3:15: feature 0: kind 'sidewalk' needs a LineString geometry, actually: Polygon",
+        "world.geojson:4:36: feature 1: unknown kind 'fountain'; known: 'sidewalk', 'terrain',"
+        " 'obstacle', 'gps_zone', 'waypoint'",
+        "world.geojson:6:35: feature 2: missing property 'radius_m'",
+        "world.geojson:8:56: feature 3: 'width_m' must be a number > 0, actually: 'wide'",
+        "world.geojson:10:56: feature 4: 'width_m' must be a number > 0, actually: -2.0",
+        "world.geojson:12:55: feature 5: unknown terrain class 'lava'; known: 'grass', 'sidewalk'",
+        "world.geojson:16:88: feature 7: 'hold_prob' must be a number in [0, 1], actually: 1.5",
+        "world.geojson:17:34: feature 7: Polygon rings need at least 4 positions, the last equal"
+        " to the first",
+    ],
+}
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_malformed_world_is_rejected_with_locations(case: str) -> None:
+    folder = (WORLDS / case).resolve()
+    with pytest.raises(WorldLoadError) as raised:
+        load_world(folder)
+    expected = [f"{folder}/{line}" for line in CASES[case]]
+    assert [str(p) for p in raised.value.problems] == expected
+
+
+def test_route_problems_are_located_in_the_yaml(tmp_path: Path) -> None:
+    straight = WORLDS / "straight"
+    text = (straight / "world.yaml").read_text().replace("default_route: line", "default_route: loop")
+    (tmp_path / "world.yaml").write_text(text.replace("  line: {", "  lane: {"))
+    (tmp_path / "world.geojson").write_text((straight / "world.geojson").read_text())
+    with pytest.raises(WorldLoadError) as raised:
+        load_world(tmp_path)
+    yaml_path = tmp_path.resolve() / "world.yaml"
+    assert [str(p) for p in raised.value.problems] == [
+        f"{yaml_path}:14:16: `default_route`: unknown route 'loop'; known: 'line'",
+        f"{yaml_path}:16:3: `starts.lane`: unknown route 'lane'; known: 'line'",
+        f"{yaml_path}:15:1: `starts`: missing a start pose for route 'line'",
+    ]
+
+
+def test_a_folder_without_both_files_is_a_config_error(tmp_path: Path) -> None:
+    (tmp_path / "world.yaml").write_text("name: x\n")
+    with pytest.raises(ConfigError, match=r"missing: \['world.geojson'\]"):
+        load_world(tmp_path)
