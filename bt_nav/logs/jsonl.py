@@ -1,0 +1,68 @@
+"""Events as JSON Lines, flushed as they happen so a crash loses nothing already logged."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import IO, Any
+
+from bt_nav.blackboard.events import Event
+from bt_nav.runner import StepRecord
+
+
+def json_safe(value: Any) -> Any:
+    """Make a value strict-JSON: non-finite floats become None, numpy scalars and tuples become plain."""
+    if isinstance(value, dict):
+        return {str(k): json_safe(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [json_safe(v) for v in value]
+    if hasattr(value, "item") and not isinstance(value, str | bytes):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+class EventsWriter:
+    """A `LoopObserver` that appends every event to `events.jsonl`, one flushed line each.
+
+    Args:
+        path: The events file (created or truncated).
+    """
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self._file: IO[str] = path.open("w", encoding="utf-8")
+
+    def on_event(self, event: Event) -> None:
+        """Write and flush one event line."""
+        self.write(event.as_dict())
+
+    def write(self, record: dict[str, Any]) -> None:
+        """Write and flush one record (must carry `t_s` and `event`)."""
+        self._file.write(json.dumps(json_safe(record), allow_nan=False) + "\n")
+        self._file.flush()
+
+    def on_step(self, step: StepRecord) -> None:
+        """Steps are not logged here (see `TrackWriter` and view records)."""
+
+    def close(self) -> None:
+        """Close the file."""
+        self._file.close()
+
+
+def read_events(path: Path) -> list[dict[str, Any]]:
+    """Read an events file; a torn last line (a killed run) is ignored, any other bad line is an error."""
+    from bt_nav.errors import ConfigError
+
+    lines = path.read_text(encoding="utf-8").splitlines()
+    records = []
+    for number, line in enumerate(lines, start=1):
+        try:
+            records.append(json.loads(line))
+        except json.JSONDecodeError as error:
+            if number == len(lines):
+                break
+            raise ConfigError(f"{path}:{number}: not a JSON event line ({error.msg})") from None
+    return records

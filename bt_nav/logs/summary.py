@@ -1,0 +1,59 @@
+"""The per-trial summary: summary.json (the result and settings) and summary.csv (one row per waypoint)."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+from typing import Any
+
+from bt_nav.blackboard.mission import WaypointOutcome, WaypointRecord
+from bt_nav.logs import SUMMARY_CSV, SUMMARY_JSON
+from bt_nav.logs.jsonl import json_safe
+from bt_nav.runner import MissionResult
+
+WAYPOINT_COLUMNS = ("waypoint", "outcome", "time_on_target_s", "skip_time_s", "distance_m", "energy_j",
+                    "shortcut_target")  # fmt: skip
+
+
+def waypoint_row(record: WaypointRecord) -> dict[str, Any]:
+    """One waypoint's record as a flat CSV/JSON row."""
+    return {
+        "waypoint": record.index,
+        "outcome": record.outcome.value,
+        "time_on_target_s": round(record.time_on_target_s, 3),
+        "skip_time_s": None if record.skip_time_s is None else round(record.skip_time_s, 3),
+        "distance_m": round(record.distance_m, 3),
+        "energy_j": round(record.energy_j, 3),
+        "shortcut_target": record.shortcut_target,
+    }
+
+
+def summarise(result: MissionResult, settings: dict[str, Any]) -> dict[str, Any]:
+    """The trial's headline figures, its settings and every waypoint's record."""
+    records = result.records
+    summary: dict[str, Any] = json_safe({
+        "complete": result.complete,
+        "reason": result.reason,
+        "elapsed_s": round(result.elapsed_s, 3),
+        "reached": sum(r.outcome == WaypointOutcome.REACHED for r in records),
+        "skipped": sum(r.outcome == WaypointOutcome.SKIPPED for r in records),
+        "not_targeted": sum(r.outcome == WaypointOutcome.NOT_TARGETED for r in records),
+        "distance_m": round(sum(r.distance_m for r in records), 3),
+        "energy_j": round(sum(r.energy_j for r in records), 3),
+        "skip_times_s": [r.skip_time_s for r in records if r.skip_time_s is not None],
+        "settings": settings,
+        "waypoints": [waypoint_row(r) for r in records],
+    })  # fmt: skip
+    return summary
+
+
+def write_summary(run_dir: Path, result: MissionResult, settings: dict[str, Any]) -> dict[str, Any]:
+    """Write summary.json and summary.csv into the run folder; return the summary."""
+    summary = summarise(result, settings)
+    (run_dir / SUMMARY_JSON).write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+    with (run_dir / SUMMARY_CSV).open("w", newline="", encoding="utf-8") as f:
+        writer = csv.DictWriter(f, fieldnames=WAYPOINT_COLUMNS)
+        writer.writeheader()
+        writer.writerows(summary["waypoints"])
+    return summary

@@ -1,0 +1,91 @@
+"""Run configuration, resolved once: mission file < environment (BT_NAV_*) < command line.
+
+The mission file gives the world, route, patience and control settings; any of them can be overridden
+by an environment variable (`BT_NAV_SEROTONIN=high`, `BT_NAV_SEED=3`, ...) and then by a command-line
+option, which pydantic-settings receives as init arguments (its highest priority).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Literal
+
+from pydantic import Field, ValidationError, field_validator
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+from bt_nav.errors import ConfigError
+
+SPEEDS_HELP = "simulated speed: '1x', '10x', any 'Nx', or 'max' (as fast as the CPU goes)"
+
+
+def parse_speed(text: str) -> float | None:
+    """'10x' -> 10.0, 'max' -> None (no pacing). Raises ConfigError for anything else."""
+    value = text.strip().lower()
+    if value == "max":
+        return None
+    try:
+        speed = float(value.removesuffix("x"))
+    except ValueError:
+        speed = float("nan")
+    if not speed > 0.0:
+        raise ConfigError(f"Expected `speed` to be {SPEEDS_HELP}, actually: {text!r}")
+    return speed
+
+
+def parse_serotonin(text: str) -> float | str:
+    """'low'/'high' stay names; a number in [0, 1] becomes a float."""
+    if text in ("low", "high"):
+        return text
+    try:
+        level = float(text)
+    except ValueError:
+        level = float("nan")
+    if not 0.0 <= level <= 1.0:
+        raise ConfigError(
+            f"Expected `serotonin` to be 'low', 'high' or a number in [0, 1], actually: {text!r}"
+        )
+    return level
+
+
+class RunSettings(BaseSettings):
+    """Overrides for one run; None means "as the mission file says"."""
+
+    model_config = SettingsConfigDict(env_prefix="BT_NAV_", env_nested_delimiter="__", extra="forbid")
+
+    world: str | None = Field(None, description="World name or folder (overrides the mission's).")
+    serotonin: str | None = Field(None, description="low, high or a level in [0, 1].")
+    seed: int = Field(0, ge=0, description="Seed of every random stream of the trial.")
+    speed: str = Field("max", description=SPEEDS_HELP)
+    driver: Literal["sim", "ioio"] = Field("sim", description="Simulator or the IOIO robot.")
+    live: bool = Field(True, description="Show the live tree view on a terminal.")
+    out: Path | None = Field(None, description="Run folder (default: a new folder under runs/).")
+    rate_hz: float | None = Field(None, gt=0.0, description="Control rate (overrides the mission's).")
+    time_limit_s: float | None = Field(None, gt=0.0, description="Mission time limit in clock seconds.")
+    port: str | None = Field(None, description="Serial URL of the IOIO board (driver ioio).")
+    phone: str | None = Field(None, description="HOST:PORT of the phone bridge (driver ioio).")
+
+    @field_validator("speed")
+    @classmethod
+    def _speed_is_valid(cls, value: str) -> str:
+        parse_speed(value)
+        return value
+
+    @field_validator("serotonin")
+    @classmethod
+    def _serotonin_is_valid(cls, value: str | None) -> str | None:
+        if value is not None:
+            parse_serotonin(value)
+        return value
+
+
+def resolve_settings(**command_line: object) -> RunSettings:
+    """Environment first, then the command line's options (those given, i.e. not None) on top."""
+    given = {key: value for key, value in command_line.items() if value is not None}
+    try:
+        return RunSettings(**given)  # type: ignore[arg-type]
+    except ValidationError as error:
+        problems = "; ".join(
+            f"{'.'.join(str(p) for p in item['loc'])}: {item['msg']} (got {item.get('input')!r})"
+            for item in error.errors()
+        )
+        raise ConfigError(f"run settings: {problems}") from None
