@@ -1,0 +1,403 @@
+"""A fake IOIO-OTG board on a pseudo-terminal, for driver tests without hardware.
+
+It serves the slave end of a `pty.openpty()` pair; the driver opens `fake.port` like a real serial
+device. Like the firmware (`ytai/ioio`, `app_layer_v1/main.c` and `protocol.c`) it greets with
+ESTABLISH_CONNECTION whenever a host opens the channel, answers CHECK_INTERFACE, echoes SOFT_RESET,
+SYNC and SOFT_CLOSE, keeps the PWM registers of each module (decoded to microseconds for assertions),
+and streams REPORT_ANALOG_IN_FORMAT / REPORT_ANALOG_IN_STATUS frames for the sampled pins from values
+tests set. On a malformed command it does what the firmware does: it closes the channel and
+soft-resets (all pulses stop), then reopens the channel and greets again. When the host closes the
+port, it soft-resets too.
+
+It emulates the fixed-size commands bt_nav uses; variable-size ones (UART, SPI, I2C, sequencer) count
+as malformed here.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import pty
+import select
+import threading
+import tty
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+from bt_nav.clock import WallClock
+from bt_nav.drivers import ioio_protocol as proto
+from bt_nav.errors import DriverError
+
+log = logging.getLogger(__name__)
+
+# IOIO-OTG (hardware IOIO0003/SPRK0020) analog channel of pins 31..46 (firmware pins.c).
+_PIN_TO_CHANNEL = dict(zip(range(31, 47), (5, 4, 3, 2, 1, 0, *range(6, 16)), strict=True))
+_POLL_MS = 5
+
+
+@dataclass(slots=True)
+class PwmModule:
+    """The registers of one output-compare module.
+
+    Args:
+        pin: The pin it drives, or None.
+        period: The period register (clocks - 1); 0 means off.
+        scale: The clock prescaler.
+        duty: The duty-cycle register.
+        fraction: The 2-bit fraction of the duty cycle.
+    """
+
+    pin: int | None = None
+    period: int = 0
+    scale: proto.PwmScale = proto.PwmScale.X1
+    duty: int = 0
+    fraction: int = 0
+
+    @property
+    def pulse_us(self) -> float | None:
+        """The pulse width it generates in microseconds, or None when it generates none."""
+        if self.pin is None or self.period == 0:
+            return None
+        return proto.PwmTiming(self.scale, self.period + 1).pulse_for_duty(self.duty, self.fraction)
+
+    @property
+    def frequency_hz(self) -> float | None:
+        """Its pulse rate in hertz, or None when off."""
+        if self.period == 0:
+            return None
+        return proto.SYSTEM_CLOCK_HZ / self.scale.divider / (self.period + 1)
+
+
+@dataclass(slots=True)
+class _BoardState:
+    pwm: dict[int, PwmModule] = field(default_factory=dict)
+    digital_out: dict[int, bool] = field(default_factory=dict)
+    analog_pins: set[int] = field(default_factory=set)
+    sampling: set[int] = field(default_factory=set)
+    reported_format: tuple[int, ...] = ()
+
+
+class FakeIoioBoard:
+    """A pty that behaves like an IOIO-OTG running app-layer firmware `IOIO0506`.
+
+    Args:
+        hardware_id: Hardware id sent in ESTABLISH_CONNECTION (8 characters).
+        bootloader_id: Bootloader id (8 characters).
+        firmware_id: Firmware id (8 characters).
+        supports_interface: Whether CHECK_INTERFACE 'IOIO0005' is answered as supported.
+        report_period_s: Seconds between analog reports (the firmware scans at 1 kHz).
+        connect_delay_s: Seconds between the host opening the port and the greeting.
+    """
+
+    def __init__(
+        self,
+        hardware_id: str = "SPRK0020",
+        bootloader_id: str = "IOIO0400",
+        firmware_id: str = "IOIO0506",
+        supports_interface: bool = True,
+        report_period_s: float = 0.01,
+        connect_delay_s: float = 0.05,
+    ) -> None:
+        self._ids = (hardware_id, bootloader_id, firmware_id)
+        self._supports_interface = supports_interface
+        self._report_period_s = report_period_s
+        self._connect_delay_s = connect_delay_s
+        self._clock = WallClock()
+        self._lock = threading.RLock()
+        self._state = _BoardState()
+        self._analog_counts: dict[int, int] = {}
+        self._parser = proto.HostCommandParser()
+        self._master: int | None = None
+        self._port = ""
+        self._connected = False
+        self._greet_at_s: float | None = None
+        self._next_report_s = 0.0
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self.sessions = 0
+        """ESTABLISH_CONNECTION messages sent so far."""
+        self.protocol_errors = 0
+        """Malformed commands seen so far (each closed the channel)."""
+        self.received: list[proto.HostCommand] = []
+        """Every command received, in order."""
+
+    # --- lifecycle ---------------------------------------------------------------------------
+
+    @property
+    def port(self) -> str:
+        """The device path the driver should open."""
+        return self._port
+
+    def start(self) -> str:
+        """Create the pty and start playing the board; returns the port path."""
+        master, slave = pty.openpty()
+        tty.setraw(slave)
+        self._port = os.ttyname(slave)
+        os.close(slave)  # the host's open() is what "connects" the channel
+        self._master = master
+        self._thread = threading.Thread(target=self._run, name="fake-ioio", daemon=True)
+        self._thread.start()
+        return self._port
+
+    def stop(self) -> None:
+        """Stop playing and close the pty (the host sees the link drop)."""
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join()
+
+    def drop_link(self) -> None:
+        """Cut the link for good, as a Bluetooth drop or a pulled cable would."""
+        self.stop()
+
+    def reset_board(self) -> None:
+        """Reset the board (brown-out, reset button): pulses stop and a new session starts."""
+        with self._lock:
+            self._soft_reset()
+            self._greet()
+
+    def inject(self, data: bytes) -> None:
+        """Send raw bytes to the host (to corrupt the stream on purpose)."""
+        self._send(data)
+
+    # --- observations for tests --------------------------------------------------------------
+
+    def pulse_us(self, pin: int) -> float | None:
+        """The pulse width generated on `pin` in microseconds, or None when it has none."""
+        with self._lock:
+            for module in self._state.pwm.values():
+                if module.pin == pin:
+                    return module.pulse_us
+        return None
+
+    def frequency_hz(self, pin: int) -> float | None:
+        """The pulse rate on `pin` in hertz, or None."""
+        with self._lock:
+            for module in self._state.pwm.values():
+                if module.pin == pin:
+                    return module.frequency_hz
+        return None
+
+    def digital_out(self, pin: int) -> bool | None:
+        """The level of digital output `pin`, or None when it is not an output."""
+        with self._lock:
+            return self._state.digital_out.get(pin)
+
+    @property
+    def sampled_pins(self) -> tuple[int, ...]:
+        """The pins in the analog scan, in report order."""
+        with self._lock:
+            return self._scan_order()
+
+    def set_analog_volts(self, pin: int, volts: float) -> None:
+        """Set the voltage the ADC reads on `pin` (clamped to 0..3.3 V)."""
+        counts = round(volts / 3.3 * proto.ADC_MAX)
+        with self._lock:
+            self._analog_counts[pin] = max(0, min(proto.ADC_MAX, counts))
+
+    def set_sonar_inches(self, pin: int, inches: float, volts_per_inch: float = 3.3 / 512) -> None:
+        """Set a sonar's range on `pin` in inches (its output is `volts_per_inch` per inch)."""
+        self.set_analog_volts(pin, inches * volts_per_inch)
+
+    # --- the board's main loop ---------------------------------------------------------------
+
+    def _run(self) -> None:
+        assert self._master is not None
+        poller = select.poll()
+        poller.register(self._master, select.POLLIN | select.POLLHUP)
+        try:
+            while not self._stop.is_set():
+                events = dict(poller.poll(_POLL_MS))
+                self._step(events.get(self._master, 0))
+        finally:
+            with self._lock:
+                os.close(self._master)
+                self._master = None
+                self._soft_reset()
+
+    def _step(self, events: int) -> None:
+        if events & select.POLLHUP:
+            self._on_host_gone()
+            self._stop.wait(_POLL_MS / 1000)
+            return
+        if not self._connected:
+            self._connected = True
+            self._greet_at_s = self._clock.now() + self._connect_delay_s
+        if events & select.POLLIN:
+            self._receive()
+        with self._lock:
+            self._tick()
+
+    def _on_host_gone(self) -> None:
+        if self._connected:
+            log.debug("fake-ioio: channel closed by the host; soft reset")
+            with self._lock:
+                self._connected = False
+                self._greet_at_s = None
+                self._soft_reset()
+
+    def _receive(self) -> None:
+        assert self._master is not None
+        try:
+            data = os.read(self._master, 4096)
+        except OSError:
+            return
+        with self._lock:
+            try:
+                commands = self._parser.feed(data)
+            except DriverError as error:
+                self._protocol_error(str(error))
+                return
+            for command in commands:
+                self.received.append(command)
+                if not self._handle(command):
+                    self._protocol_error(f"bad arguments to 0x{command.opcode:02X}")
+                    return
+
+    def _tick(self) -> None:
+        now = self._clock.now()
+        if self._greet_at_s is not None and now >= self._greet_at_s:
+            self._greet_at_s = None
+            self._greet()
+        if self._state.sampling and now >= self._next_report_s:
+            self._next_report_s = now + self._report_period_s
+            self._report_analog()
+
+    def _protocol_error(self, reason: str) -> None:
+        log.debug("fake-ioio: protocol error (%s): closing the channel and soft-resetting", reason)
+        self.protocol_errors += 1
+        self._parser = proto.HostCommandParser()
+        self._soft_reset()
+        self._greet_at_s = self._clock.now() + self._connect_delay_s
+
+    # --- protocol ----------------------------------------------------------------------------
+
+    def _send(self, data: bytes) -> None:
+        with self._lock:
+            if self._master is None:
+                return
+            try:
+                os.write(self._master, data)
+            except OSError:
+                log.debug("fake-ioio: write failed; host gone")
+
+    def _greet(self) -> None:
+        self.sessions += 1
+        self._parser = proto.HostCommandParser()
+        ids = b"".join(i.encode("latin-1")[: proto.ID_LENGTH].ljust(8) for i in self._ids)
+        self._send(bytes([proto.BoardOp.ESTABLISH_CONNECTION]) + proto.MAGIC + ids)
+
+    def _soft_reset(self) -> None:
+        self._state = _BoardState()
+
+    def _handle(self, command: proto.HostCommand) -> bool:
+        handler = self._handlers().get(command.opcode)
+        if handler is None:
+            return True  # accepted and ignored (digital inputs, change notify, ...)
+        return handler(command.args)
+
+    def _handlers(self) -> dict[int, Callable[[bytes], bool]]:
+        return {
+            proto.HostOp.HARD_RESET: self._on_hard_reset,
+            proto.HostOp.SOFT_RESET: self._on_soft_reset,
+            proto.HostOp.CHECK_INTERFACE: self._on_check_interface,
+            proto.HostOp.SET_PIN_DIGITAL_OUT: self._on_digital_out,
+            proto.HostOp.SET_DIGITAL_OUT_LEVEL: self._on_digital_out,
+            proto.HostOp.SET_PIN_PWM: self._on_set_pin_pwm,
+            proto.HostOp.SET_PWM_PERIOD: self._on_pwm_period,
+            proto.HostOp.SET_PWM_DUTY_CYCLE: self._on_pwm_duty,
+            proto.HostOp.SET_PIN_ANALOG_IN: self._on_analog_in,
+            proto.HostOp.SET_ANALOG_IN_SAMPLING: self._on_sampling,
+            proto.HostOp.SOFT_CLOSE: self._on_soft_close,
+            proto.HostOp.SYNC: self._echo(proto.BoardOp.SYNC),
+        }
+
+    def _echo(self, opcode: int) -> Callable[[bytes], bool]:
+        def handler(args: bytes) -> bool:
+            self._send(bytes([opcode]) + args)
+            return True
+
+        return handler
+
+    def _on_hard_reset(self, args: bytes) -> bool:
+        if args != proto.MAGIC:
+            return False
+        self._soft_reset()
+        self._greet_at_s = self._clock.now() + self._connect_delay_s
+        return True
+
+    def _on_soft_reset(self, args: bytes) -> bool:
+        self._soft_reset()
+        self._send(bytes([proto.BoardOp.SOFT_RESET]))
+        return True
+
+    def _on_check_interface(self, args: bytes) -> bool:
+        supported = self._supports_interface and args == proto.INTERFACE_ID
+        self._send(bytes([proto.BoardOp.CHECK_INTERFACE_RESPONSE, int(supported)]))
+        return True
+
+    def _on_digital_out(self, args: bytes) -> bool:
+        pin = args[0] >> 2
+        if pin >= proto.NUM_PINS:
+            return False
+        self._state.digital_out[pin] = bool(args[0] & 0x02)
+        return True
+
+    def _module(self, number: int) -> PwmModule:
+        return self._state.pwm.setdefault(number, PwmModule())
+
+    def _on_set_pin_pwm(self, args: bytes) -> bool:
+        pin, number, enable = args[0] & 0x3F, args[1] & 0x0F, bool(args[1] & 0x80)
+        if pin >= proto.NUM_PINS or number >= proto.NUM_PWM_MODULES:
+            return False
+        self._module(number).pin = pin if enable else None
+        return True
+
+    def _on_pwm_period(self, args: bytes) -> bool:
+        number = (args[0] >> 1) & 0x0F
+        if number >= proto.NUM_PWM_MODULES:
+            return False
+        module = self._module(number)
+        module.scale = proto.PwmScale.from_encoding((args[0] & 0x01) | (args[0] >> 6 & 0x02))
+        module.period = int.from_bytes(args[1:3], "little")
+        module.duty, module.fraction = 0, 0
+        return True
+
+    def _on_pwm_duty(self, args: bytes) -> bool:
+        number = (args[0] >> 2) & 0x0F
+        if number >= proto.NUM_PWM_MODULES:
+            return False
+        module = self._module(number)
+        module.fraction = args[0] & 0x03
+        module.duty = int.from_bytes(args[1:3], "little")
+        return True
+
+    def _on_analog_in(self, args: bytes) -> bool:
+        if args[0] >= proto.NUM_PINS:
+            return False
+        self._state.analog_pins.add(args[0])
+        return True
+
+    def _on_sampling(self, args: bytes) -> bool:
+        pin, enable = args[0] & 0x3F, bool(args[0] & 0x80)
+        if pin >= proto.NUM_PINS:
+            return False
+        if pin in _PIN_TO_CHANNEL:  # the firmware ignores pins without an analog channel
+            (self._state.sampling.add if enable else self._state.sampling.discard)(pin)
+        return True
+
+    def _on_soft_close(self, args: bytes) -> bool:
+        self._send(bytes([proto.BoardOp.SOFT_CLOSE]))
+        self._soft_reset()  # the channel closes; the board reopens it and greets again
+        self._greet_at_s = self._clock.now() + self._connect_delay_s
+        return True
+
+    def _scan_order(self) -> tuple[int, ...]:
+        return tuple(sorted(self._state.sampling, key=_PIN_TO_CHANNEL.__getitem__))
+
+    def _report_analog(self) -> None:
+        pins = self._scan_order()
+        if pins != self._state.reported_format:
+            self._state.reported_format = pins
+            self._send(bytes([proto.BoardOp.REPORT_ANALOG_IN_FORMAT, len(pins), *pins]))
+        values = [self._analog_counts.get(pin, 0) for pin in pins]
+        self._send(bytes([proto.BoardOp.REPORT_ANALOG_IN_STATUS]) + proto.pack_analog_values(values))

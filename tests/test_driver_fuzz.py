@@ -1,0 +1,152 @@
+"""Property tests: arbitrary bytes into the IOIO, bridge and NMEA parsers, and into a live driver.
+
+Each parser may only raise the documented `DriverError`, must stay within its buffer bound, and must
+keep going; a driver fed garbage by its board must end with neutral outputs.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+
+import pytest
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
+
+from bt_nav.clock import SimClock, WallClock
+from bt_nav.drivers import ioio_protocol as proto
+from bt_nav.drivers import phone
+from bt_nav.drivers.ioio import IoioBoard, IoioConfig
+from bt_nav.drivers.nmea import MAX_LINE_BYTES, NmeaFixParser
+from bt_nav.errors import DriverError
+from bt_nav.testing.fake_ioio import FakeIoioBoard
+
+chunks = st.lists(st.binary(max_size=600), max_size=8)
+GREETING = b"\x00IOIO" + b"SPRK0020IOIO0400IOIO0506"
+
+
+def feed_ioio(parser: proto.BoardMessageParser, data: bytes) -> list[proto.Message]:
+    """Feed like the driver does: after an error, go on with the rest until it stops raising."""
+    messages: list[proto.Message] = []
+    for _ in range(len(data) + 2):
+        try:
+            messages += parser.feed(data)
+            return messages
+        except DriverError:
+            data = b""
+        assert parser.buffered < 2 * proto.MAX_BOARD_MESSAGE_BYTES
+    raise AssertionError("the parser kept raising without consuming input")
+
+
+@settings(max_examples=300, deadline=None)
+@given(chunks)
+def test_ioio_parser_survives_arbitrary_bytes(data: list[bytes]) -> None:
+    parser = proto.BoardMessageParser()
+    for chunk in data:
+        messages = feed_ioio(parser, chunk)
+        assert parser.buffered < 2 * proto.MAX_BOARD_MESSAGE_BYTES
+        for message in messages:
+            if isinstance(message, proto.AnalogInStatus):
+                assert all(0 <= value <= proto.ADC_MAX for value in message.values)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.binary(max_size=300))
+def test_ioio_parser_resyncs_on_the_greeting_after_an_error(garbage: bytes) -> None:
+    parser = proto.BoardMessageParser()
+    feed_ioio(parser, garbage + b"\x99")  # 0x99 is unknown, unless garbage made it a payload byte
+    assume(not parser.in_sync)
+    messages = feed_ioio(parser, b"\x23\x01" + GREETING + b"\x23")
+    assert messages == [
+        proto.EstablishConnection("SPRK0020", "IOIO0400", "IOIO0506"),
+        proto.SyncEcho(),
+    ]
+    assert parser.in_sync
+
+
+@settings(max_examples=300, deadline=None)
+@given(chunks, st.integers(min_value=0, max_value=2048))
+def test_bridge_parser_only_raises_driver_error_within_its_limit(data: list[bytes], limit: int) -> None:
+    parser = phone.BridgeParser(max_payload_bytes=limit)
+    for chunk in data:
+        try:
+            parser.feed(chunk)
+        except DriverError:
+            assert parser.buffered == 0
+            return
+        assert parser.buffered <= parser.limit
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.sampled_from(list(phone.BridgeType)),
+    st.integers(min_value=0, max_value=2**32 - 1),
+    st.binary(max_size=400),
+)
+def test_bridge_parser_with_valid_headers_and_arbitrary_payloads(
+    kind: phone.BridgeType, length: int, payload: bytes
+) -> None:
+    parser = phone.BridgeParser(max_payload_bytes=256)
+    header = phone.BRIDGE_HEADER.pack(phone.BRIDGE_MAGIC, phone.BRIDGE_VERSION, kind, 0, length)
+    try:
+        parser.feed(header + payload)
+    except DriverError:
+        return
+    assert parser.buffered <= parser.limit
+
+
+nmea_text = st.lists(
+    st.one_of(
+        st.binary(max_size=200),
+        st.text(alphabet="$GPGARMC,.*0123456789ABCDEFNSWEV\r\n", max_size=120).map(str.encode),
+    ),
+    max_size=10,
+)
+
+
+@settings(max_examples=300, deadline=None)
+@given(nmea_text)
+def test_nmea_parser_never_raises_and_never_reports_null_island(data: list[bytes]) -> None:
+    parser = NmeaFixParser(SimClock())
+    for chunk in data:
+        for fix in parser.feed(chunk):
+            assert -90 <= fix.lat_deg <= 90 and -180 <= fix.lon_deg <= 180
+            assert (fix.lat_deg, fix.lon_deg) != (0.0, 0.0)
+            assert fix.accuracy_m > 0
+        assert parser.buffered <= MAX_LINE_BYTES
+
+
+_wall = WallClock()
+
+
+def _neutral_or_off(fake: FakeIoioBoard, timeout_s: float) -> bool:
+    deadline = _wall.now() + timeout_s
+    pause = threading.Event()
+    while _wall.now() < deadline:
+        if {fake.pulse_us(3), fake.pulse_us(4)} <= {1500.0, None}:
+            return True
+        pause.wait(0.005)
+    return False
+
+
+@pytest.mark.skipif("BT_NAV_TEST_PORT" in os.environ, reason="injects bytes through the fake")
+@settings(
+    max_examples=12,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
+)
+@given(st.binary(min_size=1, max_size=40))
+def test_garbage_from_the_board_leaves_outputs_neutral(garbage: bytes) -> None:
+    fake = FakeIoioBoard()
+    fake.start()
+    board = IoioBoard(IoioConfig(url=fake.port, watchdog_timeout_s=0.2, handshake_timeout_s=1.0))
+    try:
+        board.open()
+        board.set_pulses(1700, 1600)
+        board.sync()
+        fake.inject(garbage)
+        assert _neutral_or_off(fake, timeout_s=1.0)
+        assert board.commanded_us == (1500, 1500)
+    finally:
+        board.close()
+        fake.stop()
