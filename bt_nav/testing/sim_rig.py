@@ -1,0 +1,106 @@
+"""The real robot's driver stack against the simulator, for end-to-end tests without hardware.
+
+The simulated robot's sonars feed a `FakeIoioBoard` on a pseudo-terminal; the `RobotDriver` talks to
+that board through the real `IoioBoard` client (handshake, PWM, analog reports, watchdog), and the
+pulses the fake decodes drive the simulated robot. The simulator's GPS and compass play the phone.
+"""
+
+from __future__ import annotations
+
+import math
+
+from bt_nav.blackboard.command import PULSE_NEUTRAL_US, MotorCommand
+from bt_nav.blackboard.sensors import CameraFrame, GpsFix, Heading, SensorSnapshot
+from bt_nav.clock import Clock
+from bt_nav.drivers.ioio import IoioBoard, IoioConfig
+from bt_nav.drivers.robot import RobotDriver
+from bt_nav.drivers.sim import SimDriver
+from bt_nav.testing.fake_ioio import FakeIoioBoard
+
+NO_ECHO_IN = 254.0
+"""What the robot's MaxBotix-class sonars report with nothing in range, in inches."""
+
+
+class _SimulatedPhone:
+    """A `SensorSource` that hands on the simulator's latest GPS fix and magnetic heading."""
+
+    def __init__(self) -> None:
+        self.snapshot: SensorSnapshot | None = None
+
+    def start(self) -> None:
+        """Nothing to open."""
+
+    def latest_gps(self) -> GpsFix | None:
+        """The simulator's latest fix."""
+        return self.snapshot.gps if self.snapshot else None
+
+    def latest_heading(self) -> Heading | None:
+        """The simulator's compass (its true heading is recomputed by the robot driver)."""
+        return self.snapshot.heading if self.snapshot else None
+
+    def latest_camera(self) -> CameraFrame | None:
+        """The simulator's camera frame, if one is attached."""
+        return self.snapshot.camera if self.snapshot else None
+
+    def close(self) -> None:
+        """Nothing to release."""
+
+
+class SimulatedRobotRig:
+    """A `Driver`: `RobotDriver` + IOIO client + fake board, closed around the simulator.
+
+    Args:
+        sim: The simulator driver (its clock is the control loop's).
+        clock: The control loop's clock.
+        config: IOIO settings (the port is filled in with the fake board's pty).
+    """
+
+    def __init__(self, sim: SimDriver, clock: Clock, config: IoioConfig | None = None) -> None:
+        self.sim = sim
+        self.fake = FakeIoioBoard()
+        port = self.fake.start()
+        self.config = (config or IoioConfig(url=port)).model_copy(update={"url": port})
+        self.phone = _SimulatedPhone()
+        self.board = IoioBoard(self.config)
+        self.robot = RobotDriver(self.board, [self.phone], clock=clock, survey_date=sim.simulation.world.date)
+
+    def setup(self) -> None:
+        """Handshake with the fake board; outputs neutral."""
+        self.sim.setup()
+        self.robot.setup()
+
+    def read(self) -> SensorSnapshot:
+        """Apply the board's pulses to the simulated robot, step it, feed its sonars to the board."""
+        self.sim.command(self._board_pulses())
+        snapshot = self.sim.read()
+        self.phone.snapshot = snapshot
+        if snapshot.sonar is not None:
+            pins = (self.config.sonar_left_pin, self.config.sonar_centre_pin, self.config.sonar_right_pin)
+            ranges = (snapshot.sonar.left_m, snapshot.sonar.centre_m, snapshot.sonar.right_m)
+            for pin, range_m in zip(pins, ranges, strict=True):
+                inches = NO_ECHO_IN if math.isinf(range_m) else min(NO_ECHO_IN, range_m / 0.0254)
+                self.fake.set_sonar_inches(pin, inches, self.config.volts_per_inch)
+        robot = self.robot.read()
+        return SensorSnapshot(robot.time_s, robot.gps, robot.heading, robot.sonar, robot.camera,
+                              snapshot.odometry, snapshot.truth)  # fmt: skip
+
+    def command(self, command: MotorCommand) -> None:
+        """Send the command to the board over the pty."""
+        self.robot.command(command)
+
+    def stop(self) -> None:
+        """Neutral at the board."""
+        self.robot.stop()
+
+    def close(self) -> None:
+        """Close the robot driver and stop playing the board."""
+        try:
+            self.robot.close()
+        finally:
+            self.fake.stop()
+
+    def _board_pulses(self) -> MotorCommand:
+        """What the board is putting out on the throttle and steering pins (neutral when silent)."""
+        throttle = self.fake.pulse_us(self.config.throttle_pin)
+        steering = self.fake.pulse_us(self.config.steering_pin)
+        return MotorCommand(round(throttle or PULSE_NEUTRAL_US), round(steering or PULSE_NEUTRAL_US), "ioio")
