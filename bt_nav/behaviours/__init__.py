@@ -6,12 +6,14 @@ from bt_nav.behaviours import (
     go_to_waypoint,
     mission,
     patience_timeout,
+    timeout,
 )
 from bt_nav.behaviours.avoid_obstacle import AvoidObstacle, ObstacleAhead
 from bt_nav.behaviours.choose_shortcut import ChooseShortcut
 from bt_nav.behaviours.go_to_waypoint import GoToWaypoint
 from bt_nav.behaviours.mission import AdvanceWaypoint, MissionComplete, Stop
 from bt_nav.behaviours.patience_timeout import PatienceTimeout
+from bt_nav.behaviours.timeout import Timeout
 
 __all__ = [
     "AdvanceWaypoint",
@@ -22,9 +24,11 @@ __all__ = [
     "ObstacleAhead",
     "PatienceTimeout",
     "Stop",
+    "Timeout",
     "avoid_obstacle",
     "choose_shortcut",
     "go_to_waypoint",
     "mission",
     "patience_timeout",
+    "timeout",
 ]

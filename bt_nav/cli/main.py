@@ -8,6 +8,7 @@ from typing import Annotated
 import typer
 
 from bt_nav import __version__
+from bt_nav.cli import doctor, tree
 from bt_nav.errors import BtNavError, FileLoadError
 
 app = typer.Typer(
@@ -33,6 +34,10 @@ def _root(
     ] = False,
 ) -> None:
     """Behaviour-tree GPS navigation with neuromodulated patience."""
+
+
+for command_group in (tree, doctor):
+    command_group.register(app)
 
 
 def report_error(error: BtNavError) -> None:

@@ -1,0 +1,9 @@
+mission:
+  name: bad
+route:
+  waypoints:
+    - {lat_deg: 33.0, lon_deg: -117.0}
+tree:
+  type: selector
+  memory: false
+  children: []

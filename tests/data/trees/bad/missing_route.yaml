@@ -1,0 +1,4 @@
+mission:
+  name: bad
+tree:
+  type: stop

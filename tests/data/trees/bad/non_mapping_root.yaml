@@ -1,0 +1,2 @@
+- type: stop
+- type: mission_complete

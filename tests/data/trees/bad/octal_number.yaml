@@ -1,0 +1,10 @@
+mission:
+  name: bad
+route:
+  waypoints:
+    - {lat_deg: 33.0, lon_deg: -117.0}
+tree:
+  type: retry
+  num_failures: 010
+  child:
+    type: stop

@@ -1,0 +1,6 @@
+mission:
+  name: bad
+route:
+  waypoints: []
+tree:
+  type: stop

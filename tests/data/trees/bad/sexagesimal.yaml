@@ -1,0 +1,7 @@
+mission:
+  name: 12:30
+route:
+  waypoints:
+    - {lat_deg: 33.0, lon_deg: -117.0}
+tree:
+  type: stop

@@ -1,0 +1,3 @@
+tree:
+  type: subtree
+  file: cycle_b.yaml

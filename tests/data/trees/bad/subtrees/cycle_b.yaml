@@ -1,0 +1,3 @@
+tree:
+  type: subtree
+  file: cycle_a.yaml

@@ -1,0 +1,7 @@
+mission:
+  name: bad
+world: encinitas
+route:
+  world_route: encinitas_comunity_park
+tree:
+  type: stop

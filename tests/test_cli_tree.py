@@ -1,0 +1,109 @@
+"""`bt-nav validate`, `tree show`, `tree dump` and `schema` on a local Typer app."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+import typer
+from typer.testing import CliRunner
+
+from bt_nav.cli.tree import register
+from bt_nav.missions import default_registry, mission_json_schema
+
+ROOT = Path(__file__).parents[1]
+TREES = ROOT / "trees"
+BAD = ROOT / "tests" / "data" / "trees" / "bad"
+
+
+@pytest.fixture
+def app() -> typer.Typer:
+    app = typer.Typer()
+    register(app)
+    return app
+
+
+def invoke(app: typer.Typer, *args: str) -> tuple[int, str, str]:
+    result = CliRunner().invoke(app, list(args))
+    return result.exit_code, result.stdout, result.stderr
+
+
+def test_validate_all_shipped_files(app: typer.Typer) -> None:
+    files = [str(p) for p in sorted(TREES.rglob("*.yaml"))]
+    code, out, err = invoke(app, "validate", *files)
+    assert (code, err) == (0, "")
+    assert out.splitlines() == [f"{path}: ok" for path in files]
+
+
+def test_validate_prints_one_line_per_problem_and_exits_2(app: typer.Typer) -> None:
+    good, bad = TREES / "encinitas_low.yaml", BAD / "multiple_errors.yaml"
+    code, out, err = invoke(app, "validate", str(good), str(bad))
+    assert code == 2
+    assert out == f"{good}: ok\n"
+    assert err.splitlines() == [
+        f"{bad}:5:32: 'route.waypoints[0].lon_deg': Input should be greater than or equal to -180, "
+        "actually: -217.0",
+        f"{bad}:10:13: unknown node type 'stopp' (did you mean 'stop'?)",
+        f"{bad}:12:19: 'duration_s': Input should be greater than 0, actually: 0",
+        f"{bad}:15:17: 'throttle': Input should be 'slow' or 'fast', actually: 'medium'",
+    ]
+
+
+@pytest.mark.parametrize("target", ["missing.yaml", "."], ids=["missing file", "a folder"])
+def test_validate_unreadable_files_without_a_traceback(app: typer.Typer, tmp_path: Path, target: str) -> None:
+    path = tmp_path / target
+    code, _, err = invoke(app, "validate", str(path))
+    assert code == 2
+    assert err.startswith(f"{path}:1:1: cannot read file: ")
+    assert "Traceback" not in err and len(err.splitlines()) == 1
+
+
+@pytest.mark.parametrize("name", ["binary_garbage.yaml", "python_tag.yaml", "too_deep.yaml"])
+def test_validate_hostile_files_exit_2(app: typer.Typer, name: str) -> None:
+    code, out, err = invoke(app, "validate", str(BAD / name))
+    assert (code, out) == (2, "")
+    assert err.startswith(str(BAD / name) + ":") and "Traceback" not in err
+
+
+def test_tree_show_draws_without_running(app: typer.Typer) -> None:
+    code, out, _ = invoke(app, "tree", "show", str(TREES / "encinitas_low.yaml"))
+    assert code == 0
+    assert out.splitlines()[0].endswith("Mission")
+    assert "GoToWaypoint" in out and "ChooseShortcut" in out and "ObstacleReflex" in out
+    code, ascii_out, _ = invoke(app, "tree", "show", "--ascii", str(TREES / "encinitas_low.yaml"))
+    assert code == 0 and ascii_out.isascii() and "AdvanceWaypoint" in ascii_out
+
+
+def test_tree_dump_round_trips(app: typer.Typer, tmp_path: Path) -> None:
+    code, dumped, _ = invoke(app, "tree", "dump", str(TREES / "aldrich_high.yaml"))
+    assert code == 0 and dumped.startswith("tree:\n  type: selector\n  name: Mission\n")
+    (tmp_path / "dumped.yaml").write_text(dumped)
+    code, again, _ = invoke(app, "tree", "dump", str(tmp_path / "dumped.yaml"))
+    assert (code, again) == (0, dumped)
+
+
+def test_tree_show_of_a_bad_file_exits_2(app: typer.Typer) -> None:
+    path = BAD / "unknown_node_type.yaml"
+    code, out, err = invoke(app, "tree", "show", str(path))
+    assert (code, out) == (2, "")
+    assert err == f"{path}:7:9: unknown node type 'go_to_wayponit' (did you mean 'go_to_waypoint'?)\n"
+
+
+def test_schema_offers_every_node_type_with_its_parameters(app: typer.Typer) -> None:
+    code, out, _ = invoke(app, "schema")
+    assert code == 0
+    schema = json.loads(out)
+    tree = schema["$defs"]["MissionFile"]["properties"]["tree"]
+    assert tree["discriminator"]["propertyName"] == "type"
+    assert set(tree["discriminator"]["mapping"]) == {*default_registry().names()}
+    go_to = schema["$defs"]["GoToWaypointNode"]["properties"]
+    assert {"type", "name", "arrival_radius_m", "max_fix_age_s", "throttle", "steering"} <= set(go_to)
+    assert schema["$defs"]["SequenceNode"]["required"] == ["memory", "type", "children"]
+
+
+def test_shipped_schema_is_up_to_date() -> None:
+    shipped = json.loads((ROOT / "docs" / "mission.schema.json").read_text())
+    assert shipped == mission_json_schema(default_registry()), (
+        "regenerate: bt-nav schema > docs/mission.schema.json"
+    )

@@ -1,0 +1,41 @@
+# yaml-language-server: $schema=../docs/mission.schema.json
+# Encinitas Community Park, WP1-WP10, low serotonin (reward prior 0.50): the paper's impatient robot.
+# Route: 'encinitas_community_park' of world 'encinitas' (bt_nav/worlds/waypoints.csv, copied from reference/waypoints.csv).
+mission:
+  name: encinitas_low
+  description: "Encinitas Community Park, WP1-WP10, low serotonin (reward prior 0.50): the paper's impatient robot."
+world: encinitas
+route:
+  world_route: encinitas_community_park
+patience:
+  serotonin: low
+control:
+  rate_hz: 10.0
+  time_limit_s: 1800.0
+tree:
+  type: selector
+  name: Mission
+  memory: false
+  children:
+    - type: subtree
+      file: subtrees/reflex.yaml
+    - type: sequence
+      name: Finish
+      memory: false
+      children:
+        - type: mission_complete
+        - type: stop
+    - type: selector
+      name: Navigate
+      memory: false
+      children:
+        - type: sequence
+          name: ReachTarget
+          memory: false
+          children:
+            - type: patience_timeout
+              child:
+                type: go_to_waypoint
+                arrival_radius_m: 20.0
+            - type: advance_waypoint
+        - type: choose_shortcut

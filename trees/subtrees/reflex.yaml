@@ -1,0 +1,12 @@
+# yaml-language-server: $schema=../../docs/mission.schema.json
+# The sonar obstacle reflex (DESIGN.md §5): while a sonar reads under 10 inches, stop or swerve.
+description: Obstacle reflex; included by every shipped mission as its highest-priority branch.
+tree:
+  type: sequence
+  name: ObstacleReflex
+  memory: false
+  children:
+    - type: obstacle_ahead
+      threshold_m: 0.254   # 10 inches
+    - type: avoid_obstacle
+      threshold_m: 0.254
