@@ -62,7 +62,11 @@ class RunSettings(BaseSettings):
     rate_hz: float | None = Field(None, gt=0.0, description="Control rate (overrides the mission's).")
     time_limit_s: float | None = Field(None, gt=0.0, description="Mission time limit in clock seconds.")
     port: str | None = Field(None, description="Serial URL of the IOIO board (driver ioio).")
-    phone: str | None = Field(None, description="HOST:PORT of the phone bridge (driver ioio).")
+    phone: str | None = Field(None, description="HOST:PORT the phone bridge listens on (driver ioio).")
+    phone_token: str | None = Field(None, description="Shared secret of the phone bridge (driver ioio).")
+    gps: str | None = Field(
+        None, description="NMEA GPS URL: a serial port or socket://host:port (driver ioio)."
+    )
 
     @field_validator("speed")
     @classmethod

@@ -42,7 +42,7 @@ def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def test_events_are_json_lines_with_time_and_name(run_dir: Path) -> None:
-    records = read_events(run_dir / "events.jsonl")
+    records = [record for _, record in read_events(run_dir / "events.jsonl")]
     assert records[0]["event"] == "mission_start" and records[-1]["event"] == "mission_end"
     assert all(isinstance(r["t_s"], float | int) for r in records)
     assert {"arrival", "command", "patience_draw"} <= {r["event"] for r in records}
@@ -88,7 +88,7 @@ def test_each_event_is_on_disk_as_soon_as_it_is_written(tmp_path: Path) -> None:
 def test_a_torn_last_line_is_ignored_but_a_bad_middle_line_is_located(tmp_path: Path) -> None:
     path = tmp_path / "events.jsonl"
     path.write_text('{"t_s": 0, "event": "a"}\n{"t_s": 1, "ev')
-    assert [r["event"] for r in read_events(path)] == ["a"]
+    assert [r["event"] for _, r in read_events(path)] == ["a"]
     path.write_text('{"t_s": 0, "event": "a"}\nnot json\n{"t_s": 1, "event": "b"}\n')
     with pytest.raises(ConfigError, match=r"events.jsonl:2: not a JSON event line"):
         read_events(path)

@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import IO, Any
 
 from bt_nav.blackboard.events import Event
+from bt_nav.errors import ConfigError
 from bt_nav.runner import StepRecord
 
 
@@ -52,15 +53,24 @@ class EventsWriter:
         self._file.close()
 
 
-def read_events(path: Path) -> list[dict[str, Any]]:
-    """Read an events file; a torn last line (a killed run) is ignored, any other bad line is an error."""
-    from bt_nav.errors import ConfigError
+def read_events(path: Path) -> list[tuple[int, Any]]:
+    """Read an events file as (line number, decoded JSON) pairs, skipping blank lines.
 
-    lines = path.read_text(encoding="utf-8").splitlines()
+    A torn last line (the run was killed while writing it) is dropped; any other bad line is an error.
+
+    Raises:
+        ConfigError: The file cannot be read, or a line before the last is not JSON (as ``file:line``).
+    """
+    try:
+        lines = path.read_text(encoding="utf-8").splitlines()
+    except (OSError, UnicodeDecodeError) as error:
+        raise ConfigError(f"cannot read event log '{path}': {error}") from None
     records = []
     for number, line in enumerate(lines, start=1):
+        if not line.strip():
+            continue
         try:
-            records.append(json.loads(line))
+            records.append((number, json.loads(line)))
         except json.JSONDecodeError as error:
             if number == len(lines):
                 break

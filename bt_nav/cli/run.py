@@ -1,0 +1,65 @@
+"""`bt-nav run MISSION.yaml`: a mission on the simulator (or the robot) with the live tree view and logs."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+
+from bt_nav.settings import SPEEDS_HELP, resolve_settings
+
+
+def run(
+    mission_file: Annotated[Path, typer.Argument(help="Mission YAML file.", show_default=False)],
+    world: Annotated[str | None, typer.Option(help="World name or folder (overrides the mission).")] = None,
+    serotonin: Annotated[str | None, typer.Option(help="low, high or a level in [0, 1].")] = None,
+    seed: Annotated[int | None, typer.Option(help="Trial seed (default 0).")] = None,
+    speed: Annotated[str | None, typer.Option(help=f"{SPEEDS_HELP} (default max).")] = None,
+    driver: Annotated[str | None, typer.Option(help="sim (default) or ioio.")] = None,
+    live: Annotated[
+        bool | None, typer.Option("--live/--no-live", help="Live tree view on a terminal.")
+    ] = None,
+    out: Annotated[Path | None, typer.Option(help="Run folder (default: a new one under runs/).")] = None,
+    rate_hz: Annotated[float | None, typer.Option(help="Control rate in Hz.")] = None,
+    time_limit_s: Annotated[float | None, typer.Option(help="Mission time limit in clock seconds.")] = None,
+    port: Annotated[str | None, typer.Option(help="IOIO serial URL (driver ioio).")] = None,
+    phone: Annotated[
+        str | None, typer.Option(help="Phone bridge HOST:PORT to listen on (driver ioio).")
+    ] = None,
+    phone_token: Annotated[str | None, typer.Option(help="Phone bridge shared secret (driver ioio).")] = None,
+    gps: Annotated[str | None, typer.Option(help="NMEA GPS URL (driver ioio).")] = None,
+) -> None:
+    """Run a mission; logs go to the run folder. Settings: mission file < BT_NAV_* environment < options."""
+    from bt_nav.missions.loader import load_mission
+    from bt_nav.trial import TrialLog, default_run_dir, plan_trial, run_trial
+    from bt_nav.view.live import LiveView
+
+    settings = resolve_settings(
+        world=world, serotonin=serotonin, seed=seed, speed=speed, driver=driver, live=live, out=out,
+        rate_hz=rate_hz, time_limit_s=time_limit_s, port=port, phone=phone, phone_token=phone_token, gps=gps,
+    )  # fmt: skip
+    plan = plan_trial(load_mission(mission_file), settings)
+    run_dir = settings.out or default_run_dir(plan)
+    log = TrialLog(run_dir, plan)
+    console = Console()
+    view = LiveView(console if settings.live else Console(quiet=True), plan.speedup)
+    try:
+        with view:
+            result = run_trial(plan, (*log.observers, view))
+        summary = log.finish(result)
+    finally:
+        log.close()
+    console.print(
+        f"{plan.mission.name}: {result.reason} after {result.elapsed_s:.0f} s; reached {summary['reached']}, "
+        f"skipped {summary['skipped']}; energy {summary['energy_j']:.0f} J; logs in {run_dir}",
+        markup=False, highlight=False, soft_wrap=True,
+    )  # fmt: skip
+    if not result.complete:
+        raise typer.Exit(code=1)
+
+
+def register(app: typer.Typer) -> None:
+    """Add `run` to the app."""
+    app.command()(run)

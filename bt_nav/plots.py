@@ -1,0 +1,257 @@
+"""PNG figures: p(wait|t) and quit-time densities (the paper's Figure 3), and a trial over its world map.
+
+Drawn with matplotlib's Agg canvas on a private `Figure` (no pyplot state, no display needed).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import gpxpy
+import numpy as np
+import numpy.typing as npt
+from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from bt_nav.errors import BtNavError
+from bt_nav.geo import LocalFrame
+from bt_nav.logs import EVENTS_FILE, SUMMARY_JSON, TRACK_GPX, TRIAL_GEOJSON
+from bt_nav.patience import PatienceModel
+from bt_nav.sim.render import MapEvent, render_world_png
+from bt_nav.sim.world import load_world
+from bt_nav.view.replay import LogEntry, read_log
+
+LatLon = tuple[float, float]
+_SEROTONIN_LEVELS = (("low", "#d73027"), ("high", "#4575b4"))
+_MARK_KINDS = ("arrival", "skip")
+
+
+def quit_time_pmf(
+    model: PatienceModel, t_max_s: int
+) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.float64]]:
+    """Exact chance of quitting at each decision instant k = 1..t_max_s under the robot's rule.
+
+    With a fresh u at every instant and a quit when u > S(k), P(quit at k) = prod_{j<k} S(j) * (1 - S(k)).
+    (Uses whole-second instants, the default `decision_interval_s` of 1 s.)
+
+    Args:
+        model: The patience parameters.
+        t_max_s: Last instant, seconds.
+
+    Returns:
+        The instants and their probabilities.
+    """
+    k = np.arange(1, t_max_s + 1)
+    survival = model.survival(k)
+    log_kept = np.concatenate(([0.0], np.cumsum(np.log(survival[:-1]))))
+    return k, np.exp(log_kept) * (1.0 - survival)
+
+
+def plot_wait(path: Path, t_max_s: int = 150) -> Path:
+    """Draw p(wait|t) for low and high serotonin above their quit-time densities.
+
+    Args:
+        path: Output PNG.
+        t_max_s: Right end of the time axis, seconds.
+
+    Returns:
+        The path written.
+    """
+    figure = Figure(figsize=(6.0, 5.5), layout="constrained")
+    FigureCanvasAgg(figure)
+    top, bottom = figure.subplots(2, 1, sharex=True)
+    t = np.linspace(0.0, t_max_s, 10 * t_max_s + 1)
+    for level, colour in _SEROTONIN_LEVELS:
+        model = PatienceModel.for_serotonin(level)
+        label = f"{level} 5-HT (p = {model.reward_prior:.2f})"
+        top.plot(t, model.survival(t), color=colour, label=label)
+        k, pmf = quit_time_pmf(model, t_max_s)
+        mean = float((k * pmf).sum())
+        bottom.plot(k, pmf, color=colour, label=f"{level} 5-HT, mean {mean:.1f} s")
+        bottom.axvline(mean, color=colour, linestyle=":", linewidth=1.0)
+    top.set_ylabel("p(wait | t)")
+    top.set_title("Patience: chance of still waiting for a waypoint")
+    top.legend(loc="lower left", fontsize=8)
+    bottom.set_xlabel("time on target t (s)")
+    bottom.set_ylabel("P(quit at t)")
+    bottom.legend(loc="upper left", fontsize=8)
+    for axes in (top, bottom):
+        axes.grid(alpha=0.3)
+        axes.set_xlim(0.0, t_max_s)
+    figure.savefig(path, dpi=100)
+    return path
+
+
+@dataclass
+class TrialData:
+    """What a run folder says about its trial's geometry.
+
+    Args:
+        world: The world name from summary.json (None if unknown).
+        route: The world route name (None: the world's default).
+        waypoints: Waypoint (lat, lon, name) in route order.
+        track: GPS fixes as (lat, lon), in time order.
+        marks: Arrival and skip markers as (kind, lat, lon, label).
+    """
+
+    world: str | None = None
+    route: str | None = None
+    waypoints: list[tuple[float, float, str]] = field(default_factory=list)
+    track: list[LatLon] = field(default_factory=list)
+    marks: list[tuple[str, float, float, str]] = field(default_factory=list)
+
+
+def load_trial(run_dir: Path) -> TrialData:
+    """Read a run folder: summary.json, trial.geojson or track.gpx, and events.jsonl.
+
+    Raises:
+        BtNavError: The folder has no events.jsonl, or a file in it is malformed.
+    """
+    events_path = run_dir / EVENTS_FILE
+    if not events_path.is_file():
+        raise BtNavError(f"Expected a run folder with '{EVENTS_FILE}', actually: '{run_dir}'")
+    trial = TrialData()
+    _read_summary(run_dir / SUMMARY_JSON, trial)
+    _read_geojson(run_dir / TRIAL_GEOJSON, trial)
+    if not trial.track:
+        _read_gpx(run_dir / TRACK_GPX, trial)
+    _read_events(read_log(events_path), trial)
+    return trial
+
+
+def _read_json(path: Path) -> Any:
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as error:
+        raise BtNavError(f"{path}: cannot read: {error}") from error
+
+
+def _read_summary(path: Path, trial: TrialData) -> None:
+    if path.is_file():
+        settings = _read_json(path).get("settings", {})
+        trial.world, trial.route = settings.get("world"), settings.get("route")
+
+
+def _read_geojson(path: Path, trial: TrialData) -> None:
+    if not path.is_file():
+        return
+    for feature in _read_json(path).get("features", []):
+        kind, coordinates = feature["properties"].get("kind"), feature["geometry"]["coordinates"]
+        if kind == "track":
+            trial.track = [(lat, lon) for lon, lat in coordinates]
+        elif kind == "waypoint":
+            name = feature["properties"].get("name", "")
+            trial.waypoints.append((coordinates[1], coordinates[0], name))
+        elif kind in _MARK_KINDS:
+            label = _mark_label(kind, feature["properties"])
+            trial.marks.append((kind, coordinates[1], coordinates[0], label))
+
+
+def _read_gpx(path: Path, trial: TrialData) -> None:
+    if not path.is_file():
+        return
+    try:
+        gpx = gpxpy.parse(path.read_text(encoding="utf-8"))
+    except (OSError, gpxpy.gpx.GPXException) as error:
+        raise BtNavError(f"{path}: cannot read: {error}") from error
+    trial.track = [(p.latitude, p.longitude) for t in gpx.tracks for s in t.segments for p in s.points]
+
+
+def _read_events(entries: list[LogEntry], trial: TrialData) -> None:
+    """Fill what the other files lacked from the event log's view states and arrival/skip events."""
+    views = [(entry.t_s, entry.state) for entry in entries if entry.state is not None]
+    if views and not trial.waypoints:
+        trial.waypoints = [(w.lat_deg, w.lon_deg, w.name) for w in views[-1][1].waypoints]
+    located = [
+        (t_s, state.telemetry.lat_deg, state.telemetry.lon_deg)
+        for t_s, state in views
+        if state.telemetry.lat_deg is not None and state.telemetry.lon_deg is not None
+    ]
+    if located and not trial.track:
+        trial.track = [(lat, lon) for _, lat, lon in located]
+    if located and not trial.marks:
+        times = np.array([t_s for t_s, _, _ in located])
+        for event in (entry.event for entry in entries if entry.event.name in _MARK_KINDS):
+            _, lat, lon = located[int(np.abs(times - event.t_s).argmin())]
+            trial.marks.append((event.name, lat, lon, _mark_label(event.name, event.fields)))
+
+
+def _mark_label(kind: str, fields: dict[str, Any]) -> str:
+    waypoint = fields.get("waypoint")
+    name = "" if waypoint is None else f"WP{int(waypoint) + 1}"
+    elapsed = fields.get("elapsed_s", fields.get("time_on_target_s"))
+    return f"{kind} {name}" if elapsed is None else f"{kind} {name} ({float(elapsed):.0f} s)"
+
+
+def plot_trial(run_dir: Path, path: Path) -> Path:
+    """Draw a trial over its world map: waypoints, GPS track, arrivals and skips.
+
+    Without a known world (no summary.json), the same marks are drawn on plain metre axes.
+
+    Args:
+        run_dir: The run folder (events.jsonl, and summary.json, trial.geojson or track.gpx if present).
+        path: Output PNG.
+
+    Returns:
+        The path written.
+
+    Raises:
+        BtNavError: The run folder or one of its files cannot be read.
+    """
+    trial = load_trial(run_dir)
+    if trial.world is not None:
+        world = load_world(trial.world)
+        east, north = _enu(world.frame, trial.track)
+        marks = [
+            MapEvent(kind, *_point_enu(world.frame, lat, lon), label) for kind, lat, lon, label in trial.marks
+        ]
+        return render_world_png(
+            world, path, route=trial.route, track_enu=(east, north), events=marks, dpi=100
+        )
+    return _plot_plain(trial, path)
+
+
+def _enu(frame: LocalFrame, points: list[LatLon]) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    lat = np.array([p[0] for p in points], dtype=float)
+    lon = np.array([p[1] for p in points], dtype=float)
+    return frame.to_enu(lat, lon)
+
+
+def _point_enu(frame: LocalFrame, lat: float, lon: float) -> tuple[float, float]:
+    east, north = frame.to_enu(lat, lon)
+    return float(east), float(north)
+
+
+def _plot_plain(trial: TrialData, path: Path) -> Path:
+    if not trial.waypoints:
+        raise BtNavError(
+            "Expected waypoints in the run folder (trial.geojson or view events), actually: none"
+        )
+    frame = LocalFrame(trial.waypoints[0][0], trial.waypoints[0][1])
+    figure = Figure(figsize=(6.0, 6.0), layout="constrained")
+    FigureCanvasAgg(figure)
+    axes = figure.add_subplot()
+    _draw_plain(axes, frame, trial)
+    figure.savefig(path, dpi=100)
+    return path
+
+
+def _draw_plain(axes: Axes, frame: LocalFrame, trial: TrialData) -> None:
+    east, north = _enu(frame, [(lat, lon) for lat, lon, _ in trial.waypoints])
+    axes.plot(east, north, "o--", color="black", markersize=4, linewidth=0.8, label="waypoints")
+    for e, n, (_, _, name) in zip(east, north, trial.waypoints, strict=True):
+        axes.annotate(name, (e, n), xytext=(4, 4), textcoords="offset points", fontsize=7)
+    if trial.track:
+        axes.plot(*_enu(frame, trial.track), color="#2c7bb6", linewidth=1.2, label="GPS track")
+    for kind, colour, marker in (("arrival", "#1a9850", "o"), ("skip", "#d73027", "X")):
+        chosen = [_point_enu(frame, lat, lon) for k, lat, lon, _ in trial.marks if k == kind]
+        if chosen:
+            axes.plot(*zip(*chosen, strict=True), marker, color=colour, linestyle="none", label=kind)
+    axes.set_aspect("equal")
+    axes.set_xlabel("east (m)")
+    axes.set_ylabel("north (m)")
+    axes.legend(loc="best", fontsize=7)

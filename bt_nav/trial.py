@@ -1,0 +1,216 @@
+"""One trial: a mission resolved against run settings, run on a driver, logged to a run folder.
+
+`plan_trial` resolves the configuration once (mission file < environment < command line);
+`run_trial` builds clock, driver, tree and loop and runs it, with any observers (views, logs).
+The CLI and the experiment runner both go through here.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import datetime as dt
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from bt_nav.blackboard.mission import Waypoint
+from bt_nav.clock import Clock, PacedClock, SimClock, WallClock
+from bt_nav.drivers.base import Driver
+from bt_nav.errors import ConfigError
+from bt_nav.logs import EVENTS_FILE
+from bt_nav.logs.jsonl import EventsWriter
+from bt_nav.logs.summary import write_summary
+from bt_nav.logs.track import TrackWriter
+from bt_nav.missions.loader import Mission
+from bt_nav.patience import PatienceModel
+from bt_nav.runner import ControlLoop, LoopObserver, MissionResult
+from bt_nav.settings import RunSettings, parse_serotonin, parse_speed
+from bt_nav.view.live import ViewRecorder
+
+
+@dataclass(frozen=True)
+class TrialPlan:
+    """Everything a trial needs, resolved.
+
+    Args:
+        mission: The mission as loaded (its patience replaced by any override).
+        world: World name or folder for the simulator.
+        route_name: The world route, when the mission names one.
+        waypoints: The route's waypoints.
+        seed: The trial seed.
+        speedup: Simulated seconds per wall second (None: as fast as possible).
+        rate_hz: Control rate.
+        time_limit_s: Clock seconds before the mission is ended.
+        settings: The run settings it came from.
+    """
+
+    mission: Mission
+    world: str
+    route_name: str | None
+    waypoints: tuple[Waypoint, ...]
+    seed: int
+    speedup: float | None
+    rate_hz: float
+    time_limit_s: float
+    settings: RunSettings
+
+    def describe(self) -> dict[str, Any]:
+        """The plan as JSON-ready settings for the summary."""
+        return {
+            "mission": self.mission.name,
+            "source": str(self.mission.source),
+            "world": self.world,
+            "route": self.route_name,
+            "seed": self.seed,
+            "serotonin": self.mission.patience.serotonin,
+            "reward_prior": self.mission.patience.reward_prior,
+            "patience_mode": self.mission.patience.mode,
+            "rate_hz": self.rate_hz,
+            "time_limit_s": self.time_limit_s,
+            "driver": self.settings.driver,
+        }
+
+
+def plan_trial(mission: Mission, settings: RunSettings) -> TrialPlan:
+    """Resolve a mission against the run settings (settings override the file)."""
+    from bt_nav.sim.world import load_world
+
+    world = settings.world or mission.world
+    if world is None:
+        raise ConfigError(f"{mission.source}: no world given; set `world:` in the mission or pass --world")
+    if settings.serotonin is not None:
+        params = mission.patience.model_dump(exclude={"serotonin", "reward_prior"})
+        patience = PatienceModel.for_serotonin(parse_serotonin(settings.serotonin), **params)
+        mission = dataclasses.replace(mission, patience=patience)
+    if mission.waypoints is not None:
+        waypoints = mission.waypoints
+    else:
+        routes = load_world(world).routes
+        if mission.route_name not in routes:
+            raise ConfigError(
+                f"world {world!r} has no route {mission.route_name!r}; it has: {', '.join(routes)}"
+            )
+        waypoints = routes[mission.route_name]
+    return TrialPlan(
+        mission=mission,
+        world=world,
+        route_name=mission.route_name,
+        waypoints=waypoints,
+        seed=settings.seed,
+        speedup=parse_speed(settings.speed),
+        rate_hz=settings.rate_hz or mission.rate_hz,
+        time_limit_s=settings.time_limit_s or mission.time_limit_s,
+        settings=settings,
+    )
+
+
+def make_clock(speedup: float | None) -> Clock:
+    """A simulated clock: free-running at 'max', paced against wall time otherwise."""
+    return SimClock() if speedup is None else PacedClock(speedup)
+
+
+def make_sim_driver(plan: TrialPlan, clock: Clock) -> Driver:
+    """The simulator driver for the plan's world, route start and seed."""
+    from bt_nav.drivers.sim import SimDriver
+
+    return SimDriver.for_world(plan.world, plan.route_name, seed=plan.seed, clock=clock)
+
+
+def make_robot_driver(settings: RunSettings, clock: Clock) -> Driver:
+    """The real robot: the IOIO board at `--port` plus the phone bridge and/or an NMEA GPS."""
+    from bt_nav.drivers.ioio import IoioBoard, IoioConfig
+    from bt_nav.drivers.nmea import NmeaGpsReader
+    from bt_nav.drivers.phone import PhoneBridge, PhoneBridgeConfig
+    from bt_nav.drivers.robot import RobotDriver, SensorSource
+
+    if settings.port is None:
+        raise ConfigError("driver 'ioio' needs the board's serial URL: --port /dev/rfcomm0 (or BT_NAV_PORT)")
+    sources: list[SensorSource] = []
+    if settings.phone is not None:
+        host, _, port = settings.phone.rpartition(":")
+        if not port.isdigit() or settings.phone_token is None:
+            raise ConfigError(
+                f"--phone must be HOST:PORT with --phone-token set, actually: {settings.phone!r}"
+            )
+        sources.append(PhoneBridge(PhoneBridgeConfig(token=settings.phone_token, host=host or "127.0.0.1",
+                                                     port=int(port)), clock=clock))  # fmt: skip
+    if settings.gps is not None:
+        sources.append(NmeaGpsReader(settings.gps, clock=clock))
+    if not sources:
+        raise ConfigError("driver 'ioio' needs a GPS/compass source: --phone HOST:PORT and/or --gps URL")
+    return RobotDriver(IoioBoard(IoioConfig(url=settings.port)), sources, clock=clock)
+
+
+def run_trial(
+    plan: TrialPlan,
+    observers: Sequence[LoopObserver] = (),
+    driver: Driver | None = None,
+    clock: Clock | None = None,
+) -> MissionResult:
+    """Run the planned trial and return how it ended.
+
+    The simulator by default; with `driver: ioio` the real robot on the wall clock (never paced).
+    """
+    if plan.settings.driver == "ioio":
+        clock = clock or WallClock()
+        driver = driver or make_robot_driver(plan.settings, clock)
+    clock = clock or make_clock(plan.speedup)
+    loop = ControlLoop(
+        driver or make_sim_driver(plan, clock),
+        plan.mission.build_tree(),
+        clock,
+        plan.waypoints,
+        rate_hz=plan.rate_hz,
+        seed=plan.seed,
+        observers=observers,
+        time_limit_s=plan.time_limit_s,
+    )
+    return loop.run()
+
+
+class TrialLog:
+    """The run folder's writers as one observer set; `close()` always leaves valid files.
+
+    Args:
+        run_dir: The run folder (created).
+        plan: The trial plan (its route goes into the track files).
+    """
+
+    def __init__(self, run_dir: Path, plan: TrialPlan) -> None:
+        run_dir.mkdir(parents=True, exist_ok=True)
+        self.run_dir = run_dir
+        self.plan = plan
+        self.events = EventsWriter(run_dir / EVENTS_FILE)
+        self.track = TrackWriter(run_dir, plan.waypoints)
+        self.views = ViewRecorder(
+            lambda t_s, state: self.events.write({"t_s": t_s, "event": "view", "state": state})
+        )
+        self.events.write({"t_s": 0.0, "event": "trial", **plan.describe()})
+
+    @property
+    def observers(self) -> tuple[LoopObserver, ...]:
+        """The observers to hand to the control loop."""
+        return (self.events, self.track, self.views)
+
+    def finish(self, result: MissionResult) -> dict[str, Any]:
+        """Write the summary for a finished mission."""
+        return write_summary(self.run_dir, result, self.plan.describe())
+
+    def close(self) -> None:
+        """Flush the track files and close the event log (call in a `finally`)."""
+        try:
+            self.track.close()
+        finally:
+            self.events.close()
+
+
+def default_run_dir(plan: TrialPlan, root: Path = Path("runs")) -> Path:
+    """A fresh folder `runs/<date-time>-<mission>-seed<N>`."""
+    stamp = dt.datetime.now().strftime("%Y%m%d-%H%M%S")
+    base = root / f"{stamp}-{plan.mission.name}-seed{plan.seed}"
+    candidate, suffix = base, 1
+    while candidate.exists():
+        suffix += 1
+        candidate = base.with_name(f"{base.name}-{suffix}")
+    return candidate

@@ -1,0 +1,129 @@
+"""The refresh loop: control-loop observers that draw the live view or record it for replay.
+
+`LiveView` keeps the latest step, builds a `ViewState` only when it redraws, and redraws at most
+`max_rate_hz` times per second of wall time whatever the control rate, plus at once on mission events.
+Off a terminal it prints one plain line per event instead.
+"""
+
+from __future__ import annotations
+
+import types
+from collections import deque
+from collections.abc import Callable
+from typing import Any
+
+from rich.console import Console
+from rich.live import Live
+
+from bt_nav.blackboard.events import Event
+from bt_nav.clock import Clock, WallClock
+from bt_nav.runner import StepRecord
+from bt_nav.view.render import render_event_line, render_view
+from bt_nav.view.state import ViewSampler
+
+MISSION_EVENTS = frozenset(
+    {"mission_start", "arrival", "skip", "shortcut", "obstacle", "mission_complete", "mission_end"}
+)
+"""Events that redraw the view at once; others (commands, patience draws) wait for the next redraw."""
+_TIME_TOLERANCE_S = 1e-6  # clock times summed from 0.1 s periods drift by ~1e-15 s
+
+
+class LiveView:
+    """A `LoopObserver` drawing the tree, telemetry and map in a rich `Live` display.
+
+    Use it as a context manager around the control loop's `run()`.
+
+    Args:
+        console: Where to draw; when it is not a terminal, one line per event is printed instead.
+        speedup: Simulated seconds per wall second, shown in the telemetry (None: as fast as possible).
+        max_rate_hz: Most redraws per wall-clock second.
+        recent_events: How many recent event lines the view lists.
+        wall_clock: The wall clock that paces redraws.
+    """
+
+    def __init__(
+        self,
+        console: Console,
+        speedup: float | None,
+        max_rate_hz: float = 10.0,
+        recent_events: int = 6,
+        wall_clock: Clock | None = None,
+    ) -> None:
+        self.console = console
+        self.sampler = ViewSampler(speedup)
+        self.min_interval_s = 1.0 / max_rate_hz
+        self.wall_clock = wall_clock or WallClock()
+        self.refreshes = 0
+        self._events: deque[str] = deque(maxlen=recent_events)
+        self._step: StepRecord | None = None
+        self._last_refresh_s: float | None = None
+        self._live = Live(console=console, auto_refresh=False) if console.is_terminal else None
+
+    def __enter__(self) -> LiveView:
+        if self._live is not None:
+            self._live.start()
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        trace: types.TracebackType | None,
+    ) -> None:
+        if self._live is not None:
+            self._redraw()
+            self._live.stop()
+
+    def on_event(self, event: Event) -> None:
+        """Print the event's line off a terminal; on one, list it and redraw for mission events."""
+        line = render_event_line(event)
+        if self._live is None:
+            self.console.print(line, markup=False, highlight=False, soft_wrap=True)
+            return
+        self._events.append(line)
+        if event.name in MISSION_EVENTS:
+            self._redraw()
+
+    def on_step(self, step: StepRecord) -> None:
+        """Keep the step; redraw if the last redraw is at least one interval of wall time ago."""
+        self.sampler.observe(step)
+        self._step = step
+        now = self.wall_clock.now()
+        if self._last_refresh_s is None or now - self._last_refresh_s >= self.min_interval_s:
+            self._redraw()
+
+    def _redraw(self) -> None:
+        if self._live is None or self._step is None:
+            return
+        self._live.update(render_view(self.sampler.sample(self._step), tuple(self._events)), refresh=True)
+        self._last_refresh_s = self.wall_clock.now()
+        self.refreshes += 1
+
+
+class ViewRecorder:
+    """A `LoopObserver` that hands a `ViewState.to_dict()` to a callback at most once per clock second.
+
+    The run logger writes each one as a ``view`` event, which `bt_nav.view.replay` draws again.
+
+    Args:
+        emit: Receives the clock time and the view state as a JSON-ready dict.
+        interval_s: Least clock time between two states, seconds.
+    """
+
+    def __init__(self, emit: Callable[[float, dict[str, Any]], None], interval_s: float = 1.0) -> None:
+        self.emit = emit
+        self.interval_s = interval_s
+        self.sampler = ViewSampler(speedup=None)
+        self._last_t_s: float | None = None
+
+    def on_event(self, event: Event) -> None:
+        """Events are logged elsewhere; nothing to do."""
+
+    def on_step(self, step: StepRecord) -> None:
+        """Emit the step's view state when `interval_s` of clock time has passed since the last one."""
+        self.sampler.observe(step)
+        if not self.sampler.ready:
+            return
+        if self._last_t_s is None or step.t_s - self._last_t_s >= self.interval_s - _TIME_TOLERANCE_S:
+            self._last_t_s = step.t_s
+            self.emit(step.t_s, self.sampler.sample(step).to_dict())

@@ -1,0 +1,113 @@
+"""`bt-nav run` as a user runs it: in a pseudo-terminal with the live view, piped, and killed mid-run."""
+
+from __future__ import annotations
+
+import json
+import os
+import pty
+import select
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import gpxpy
+import pytest
+
+from bt_nav.logs.jsonl import read_events
+
+ROOT = Path(__file__).parents[1]
+MISSION = ROOT / "trees" / "encinitas_high.yaml"
+BT_NAV = [sys.executable, "-m", "bt_nav"]
+
+
+def _run_in_pty(args: list[str], timeout_s: float) -> tuple[int, str]:
+    """Run a command on a pseudo-terminal of 140x45 and return its exit code and everything it drew."""
+    master, slave = pty.openpty()
+    os.set_blocking(master, False)
+    env = {**os.environ, "COLUMNS": "140", "LINES": "45", "TERM": "xterm-256color"}
+    process = subprocess.Popen(args, stdin=slave, stdout=slave, stderr=slave, env=env, cwd=ROOT)
+    os.close(slave)
+    chunks: list[bytes] = []
+    try:
+        while True:
+            ready, _, _ = select.select([master], [], [], timeout_s)
+            if not ready:
+                process.kill()
+                raise AssertionError("bt-nav run drew nothing for too long")
+            try:
+                data = os.read(master, 65536)
+            except OSError:  # the child closed the terminal
+                break
+            if not data:
+                break
+            chunks.append(data)
+    finally:
+        os.close(master)
+    return process.wait(timeout=timeout_s), b"".join(chunks).decode("utf-8", "replace")
+
+
+def test_live_view_in_a_terminal_shows_tree_and_telemetry_and_writes_logs(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    code, screen = _run_in_pty([*BT_NAV, "run", str(MISSION), "--seed", "2", "--speed", "max",
+                                "--out", str(out)], timeout_s=120.0)  # fmt: skip
+    assert code == 0, screen[-2000:]
+    for node in ("Mission", "ObstacleReflex", "PatienceTimeout", "GoToWaypoint", "ChooseShortcut"):
+        assert node in screen
+    assert "RUNNING" in screen or "SUCCESS" in screen
+    assert "p(wait" in screen and "energy" in screen.lower()
+    for name in ("events.jsonl", "summary.json", "summary.csv", "track.gpx", "trial.geojson"):
+        assert (out / name).stat().st_size > 0
+    assert json.loads((out / "summary.json").read_text())["complete"] is True
+
+
+def test_off_a_terminal_it_prints_one_line_per_event(tmp_path: Path) -> None:
+    done = subprocess.run([*BT_NAV, "run", str(MISSION), "--seed", "2", "--out", str(tmp_path / "run")],
+                          capture_output=True, text=True, cwd=ROOT, timeout=120)  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    lines = done.stdout.splitlines()
+    assert any("arrival" in line for line in lines)
+    assert "\x1b[" not in done.stdout
+
+
+def test_bad_options_exit_2_with_one_plain_line(tmp_path: Path) -> None:
+    done = subprocess.run([*BT_NAV, "run", str(MISSION), "--speed", "warp"], capture_output=True, text=True,
+                          cwd=ROOT, timeout=60)  # fmt: skip
+    assert done.returncode == 2
+    assert "Traceback" not in done.stderr
+    assert "`speed`" in done.stderr
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL])
+def test_a_run_killed_mid_mission_leaves_valid_logs(tmp_path: Path, sig: signal.Signals) -> None:
+    out = tmp_path / "run"
+    args = [*BT_NAV, "run", str(MISSION), "--speed", "20x", "--no-live", "--out", str(out)]
+    process = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, cwd=ROOT)
+    events = out / "events.jsonl"
+    try:
+        _wait_for(lambda: events.exists() and events.read_text().count('"arrival"') >= 2, process)
+        _wait_for(lambda: (out / "track.gpx").exists(), process)
+    finally:
+        process.send_signal(sig)
+        process.wait(timeout=30)
+    records = [record for _, record in read_events(events)]
+    assert records[0]["event"] == "trial" and any(r["event"] == "arrival" for r in records)
+    assert len(gpxpy.parse((out / "track.gpx").read_text()).tracks[0].segments[0].points) > 5
+    json.loads((out / "trial.geojson").read_text())
+    if sig == signal.SIGINT:
+        assert process.returncode == 130
+        assert records[-1]["event"] == "mission_end" and records[-1]["reason"] == "interrupted"
+
+
+def _wait_for(condition, process: subprocess.Popen[bytes], timeout_s: float = 60.0) -> None:
+    import threading
+
+    finished = threading.Event()
+    deadline_ticks = int(timeout_s / 0.05)
+    for _ in range(deadline_ticks):
+        if condition():
+            return
+        if process.poll() is not None:
+            raise AssertionError(f"run ended early: {process.stderr.read() if process.stderr else ''}")
+        finished.wait(0.05)
+    raise AssertionError("condition not met in time")

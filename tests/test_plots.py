@@ -1,0 +1,90 @@
+"""PNG figures: p(wait|t) with exact quit-time densities, and a trial over its world map."""
+
+from __future__ import annotations
+
+import json
+import struct
+from pathlib import Path
+from typing import Any
+
+import pytest
+import typer
+from typer.testing import CliRunner
+
+from bt_nav.cli.view_commands import register
+from bt_nav.patience import PatienceModel
+from bt_nav.plots import load_trial, plot_trial, plot_wait, quit_time_pmf
+from bt_nav.sim.world import load_world
+from tests.test_replay import JsonlLog, _parked_run
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+def _png_size(path: Path) -> tuple[int, int]:
+    data = path.read_bytes()
+    assert data[:8] == PNG_SIGNATURE and data[12:16] == b"IHDR"
+    width, height = struct.unpack(">II", data[16:24])
+    return width, height
+
+
+@pytest.mark.parametrize(("level", "mean_s"), [("low", 71.1), ("high", 96.3)])
+def test_quit_time_density_is_exact_and_matches_the_design_means(level: str, mean_s: float) -> None:
+    k, pmf = quit_time_pmf(PatienceModel.for_serotonin(level), 400)
+    assert pmf.sum() == pytest.approx(1.0, abs=1e-9)
+    assert (k * pmf).sum() == pytest.approx(mean_s, abs=0.05)
+
+
+def test_plot_wait_writes_a_small_png(tmp_path: Path) -> None:
+    path = plot_wait(tmp_path / "p_wait.png")
+    width, height = _png_size(path)
+    assert 400 <= width <= 1200 and 400 <= height <= 1200
+    assert 10_000 < path.stat().st_size < 300_000
+
+
+def _feature(kind: str, geometry: dict[str, Any], **properties: Any) -> dict[str, Any]:
+    return {"type": "Feature", "properties": {"kind": kind, **properties}, "geometry": geometry}
+
+
+@pytest.fixture
+def run_dir(tmp_path: Path) -> Path:
+    """A run folder on Encinitas: summary naming the world, a GeoJSON track, and an event log."""
+    waypoints = load_world("encinitas").routes[load_world("encinitas").default_route][:3]
+    track = [[w.lon_deg + 1e-5, w.lat_deg] for w in waypoints]
+    features = [_feature("track", {"type": "LineString", "coordinates": track})]
+    features += [_feature("waypoint", {"type": "Point", "coordinates": [w.lon_deg, w.lat_deg]}, index=i,
+                          name=w.name) for i, w in enumerate(waypoints)]  # fmt: skip
+    features.append(_feature("skip", {"type": "Point", "coordinates": track[1]}, waypoint=1, elapsed_s=68.0))
+    (tmp_path / "trial.geojson").write_text(json.dumps({"type": "FeatureCollection", "features": features}))
+    (tmp_path / "summary.json").write_text(json.dumps({"settings": {"world": "encinitas", "route": None}}))
+    events = [{"t_s": 0.0, "event": "mission_start"}, {"t_s": 68.0, "event": "skip", "waypoint": 1}]
+    (tmp_path / "events.jsonl").write_text("".join(json.dumps(e) + "\n" for e in events))
+    return tmp_path
+
+
+def test_a_trial_folder_is_read_from_its_files(run_dir: Path) -> None:
+    trial = load_trial(run_dir)
+    assert trial.world == "encinitas" and len(trial.waypoints) == 3 and len(trial.track) == 3
+    assert trial.marks == [("skip", trial.track[1][0], trial.track[1][1], "skip WP2 (68 s)")]
+
+
+def test_plot_trial_draws_over_the_world_map(run_dir: Path) -> None:
+    width, height = _png_size(plot_trial(run_dir, run_dir / "trial.png"))
+    assert 400 <= width <= 1200 and 400 <= height <= 1200
+
+
+def test_plot_trial_without_a_world_uses_view_states(tmp_path: Path) -> None:
+    _parked_run(JsonlLog(tmp_path / "events.jsonl"))
+    trial = load_trial(tmp_path)
+    assert trial.world is None and len(trial.waypoints) == 2 and trial.track
+    assert _png_size(plot_trial(tmp_path, tmp_path / "trial.png"))[0] >= 400
+
+
+def test_the_plot_commands_write_their_pngs(run_dir: Path) -> None:
+    app = typer.Typer()
+    app.callback()(lambda: None)
+    register(app)
+    runner = CliRunner()
+    wait = runner.invoke(app, ["plot", "wait", "--out", str(run_dir / "w.png")])
+    trial = runner.invoke(app, ["plot", "trial", str(run_dir)])
+    assert wait.exit_code == 0 and trial.exit_code == 0, wait.output + trial.output
+    assert (run_dir / "w.png").is_file() and (run_dir / "trial.png").is_file()
