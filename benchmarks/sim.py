@@ -1,12 +1,16 @@
-"""Simulator speed: simulated seconds per wall second of a mission drive, and batch robot-steps/s.
+"""Simulator speed: simulated seconds per wall second of missions, and batch robot-steps/s.
 
-Two measurements, each the median of several runs, each with a baseline measured in the same run:
+Three measurements, each the median of several runs, each with a baseline measured in the same run:
 
-1. A mission-length drive of the Encinitas route through `SimDriver` at 10 Hz control
-   (`read()` + a scripted pursuit controller + `command()`; the behaviour tree is not included).
-   Reported as simulated seconds per wall second (goal: >= 1,000x real time on one core), beside
-   the same loop's cost with a bare `SimClock` (the baseline: controller and loop overhead alone).
-2. `BatchSimulation` of 1,000 robots: robot-steps per second (goal: >= 200,000/s), beside a
+1. The full mission: `SimDriver` + `ControlLoop` + `create_mission_tree` (low serotonin) on the
+   Encinitas route ``encinitas_community_park`` at 10 Hz control, one seed per run. Reported as
+   simulated seconds per wall second (goal: >= 1,000x real time on one core), beside the same
+   tree and loop replaying the first seed's recorded snapshots with no simulator (the baseline:
+   the tree's and the loop's own cost, a ceiling on what a faster simulator can give).
+2. A mission-length drive of the same route through `SimDriver` at 10 Hz control (`read()` + a
+   scripted pursuit controller + `command()`; no tree), beside the same loop's cost with a bare
+   `SimClock` (the baseline: controller and loop overhead alone).
+3. `BatchSimulation` of 1,000 robots: robot-steps per second (goal: >= 200,000/s), beside a
    baseline loop of the same length doing a comparable pure-numpy update on arrays of 1,000.
 
 Run: ``python benchmarks/sim.py [--runs 5] [--robots 1000] [--steps 400]``.
@@ -20,16 +24,22 @@ import time
 from collections.abc import Callable
 
 import numpy as np
+import py_trees
 
 from bt_nav.blackboard.command import MotorCommand
+from bt_nav.blackboard.events import Event
 from bt_nav.blackboard.mission import Waypoint
 from bt_nav.blackboard.sensors import SensorSnapshot
-from bt_nav.clock import SimClock
+from bt_nav.clock import Clock, SimClock
 from bt_nav.drivers.sim import SimDriver
 from bt_nav.geo import distance_and_bearing, signed_turn_deg
+from bt_nav.patience import PatienceModel
+from bt_nav.runner import ControlLoop, StepRecord
 from bt_nav.sim.simulation import BatchSimulation
 from bt_nav.sim.world import load_world
+from bt_nav.tree import create_mission_tree
 
+ROUTE = "encinitas_community_park"
 CONTROL_DT_S = 0.1
 MISSION_LIMIT_S = 900.0
 ARRIVAL_M = 20.0
@@ -52,9 +62,74 @@ def pursuit(snapshot: SensorSnapshot, target: Waypoint) -> tuple[MotorCommand, f
     return MotorCommand(1700, steering, "pursuit"), dist
 
 
+class _Recorder:
+    """Keeps every step's snapshot (a `LoopObserver`)."""
+
+    def __init__(self) -> None:
+        self.snapshots: list[SensorSnapshot] = []
+
+    def on_event(self, event: Event) -> None:
+        """Events are not needed."""
+
+    def on_step(self, step: StepRecord) -> None:
+        """Keep the snapshot the step read."""
+        self.snapshots.append(step.snapshot)
+
+
+class _ReplayDriver:
+    """A `Driver` that hands back recorded snapshots in order: the tree's work without a simulator."""
+
+    def __init__(self, snapshots: list[SensorSnapshot]) -> None:
+        self._snapshots = snapshots
+        self._next = 0
+
+    def setup(self) -> None:
+        """Start from the first snapshot."""
+        self._next = 0
+
+    def read(self) -> SensorSnapshot:
+        """The next recorded snapshot (the last one again once they run out)."""
+        snapshot = self._snapshots[min(self._next, len(self._snapshots) - 1)]
+        self._next += 1
+        return snapshot
+
+    def command(self, command: MotorCommand) -> None:
+        """Commands go nowhere."""
+
+    def stop(self) -> None:
+        """Nothing to stop."""
+
+    def close(self) -> None:
+        """Nothing to release."""
+
+
+def tree_mission(
+    seed: int, driver: SimDriver | _ReplayDriver | None = None
+) -> tuple[float, float, bool, list[SensorSnapshot]]:
+    """One full mission with the tree at 10 Hz (on a fresh `SimDriver` unless a driver is given).
+
+    Returns:
+        Wall seconds, simulated seconds, whether it completed, and the snapshots the loop read.
+    """
+    py_trees.blackboard.Blackboard.clear()
+    route = load_world("encinitas").routes[ROUTE]
+    clock: Clock = SimClock()
+    if driver is None:
+        driver = SimDriver.for_world("encinitas", route=ROUTE, seed=seed, clock=clock)
+    recorder = _Recorder()
+    tree = create_mission_tree(PatienceModel.for_serotonin("low"))
+    loop = ControlLoop(
+        driver, tree, clock, route, rate_hz=1.0 / CONTROL_DT_S, seed=seed, observers=[recorder],
+        time_limit_s=MISSION_LIMIT_S,
+    )  # fmt: skip
+    start = time.perf_counter()
+    result = loop.run()
+    return time.perf_counter() - start, result.elapsed_s, result.complete, recorder.snapshots
+
+
 def drive_mission(seed: int) -> tuple[float, float, int]:
     """One mission drive; returns wall seconds, simulated seconds and waypoints reached."""
-    driver = SimDriver.for_world("encinitas", seed=seed)
+    driver = SimDriver.for_world("encinitas", route=ROUTE, seed=seed)
     route = driver.simulation.world.routes[driver.simulation.route_name]
     clock = driver.clock
     assert isinstance(clock, SimClock)
@@ -120,6 +195,17 @@ def main() -> None:
     parser.add_argument("--robots", type=int, default=1000)
     parser.add_argument("--steps", type=int, default=400)
     args = parser.parse_args()
+
+    missions = [tree_mission(seed) for seed in range(args.runs)]
+    replays = [tree_mission(0, _ReplayDriver(missions[0][3])) for _ in range(args.runs)]
+    mission_ratio = statistics.median(sim_s / wall for wall, sim_s, *_ in missions)
+    replay_ratio = statistics.median(sim_s / wall for wall, sim_s, *_ in replays)
+    print(f"full mission with the tree (Encinitas {ROUTE}, low 5-HT, 10 Hz, {args.runs} seeds):")
+    print(f"  simulated s per wall s   median {mission_ratio:10.0f}x  (goal >= 1000x)")
+    print(f"  completed                {[done for *_, done, _ in missions]}, sim length median "
+          f"{statistics.median(s for _, s, *_ in missions):.0f} s")  # fmt: skip
+    print(f"  tree + loop baseline     {replay_ratio:10.0f}x  (seed 0's snapshots replayed, no simulator)")
+    print(f"  ratio to the baseline    {mission_ratio / replay_ratio:10.3f}")
 
     drives = [drive_mission(seed) for seed in range(args.runs)]
     ratios = [sim_s / wall for wall, sim_s, _ in drives]

@@ -16,6 +16,8 @@ import numpy as np
 import numpy.typing as npt
 from geographiclib.geodesic import Geodesic
 
+from bt_nav.errors import ConfigError
+
 if TYPE_CHECKING:
     from pygeomag import GeoMag
 
@@ -129,8 +131,20 @@ def declination_deg(lat_deg: float, lon_deg: float, when: dt.date | dt.datetime)
 
     Results are cached on a 0.01° / 0.01-year grid (about 1 km and 4 days), far finer than the
     model's own variation, so a control loop can call this on every fix.
+
+    Raises:
+        ConfigError: The date lies outside the model's validity (WMM2025: 2025.0 to 2030.0).
     """
-    return _declination_cached(round(lat_deg, 2), round(lon_deg, 2), round(decimal_year(when), 2))
+    year = round(decimal_year(when), 2)
+    try:
+        return _declination_cached(round(lat_deg, 2), round(lon_deg, 2), year)
+    except ValueError as error:
+        model = _geomag()
+        start, end = model.life_span
+        raise ConfigError(
+            f"Expected a date within {model.model}'s validity ({start:.1f} to {end:.1f}) for magnetic "
+            f"declination, actually: {when.isoformat()} (decimal year {year:.2f})"
+        ) from error
 
 
 def true_heading_deg(

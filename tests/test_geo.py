@@ -13,6 +13,7 @@ from geographiclib.geodesic import Geodesic
 from pygeomag import GeoMag
 
 from bt_nav import geo
+from bt_nav.errors import ConfigError
 
 WAYPOINTS_CSV = Path(__file__).parents[1] / "bt_nav" / "worlds" / "waypoints.csv"
 
@@ -83,3 +84,10 @@ def test_local_frame_round_trips_and_matches_geodesic_distance() -> None:
     assert float(back_lon) == pytest.approx(lon, abs=1e-12)
     flat = float(np.hypot(east, north))
     assert flat == pytest.approx(geo.distance_m(33.0338, -117.2812, lat, lon), rel=1e-4)
+
+
+@pytest.mark.parametrize("when", [dt.date(2024, 6, 1), dt.date(2031, 1, 15)])
+def test_declination_outside_the_model_validity_is_a_config_error(when: dt.date) -> None:
+    with pytest.raises(ConfigError, match=rf"{when.isoformat()}.*") as raised:
+        geo.declination_deg(33.0, -117.3, when)
+    assert "WMM-2025" in str(raised.value) and "2025.0 to 2030.0" in str(raised.value)

@@ -246,3 +246,59 @@ def test_for_world_drives_a_real_world_with_its_camera() -> None:
     assert snapshot.gps is not None and snapshot.gps.fresh
     assert snapshot.camera is not None and snapshot.camera.road_mask is not None
     assert snapshot.odometry is not None and snapshot.odometry.distance_m > 0.3
+
+
+def _state_row(sim: BatchSimulation, i: int) -> np.ndarray:
+    state, fixes = sim.state, sim.gps
+    fields = (state.east_m, state.north_m, state.heading_rad, state.speed_mps, state.yaw_rate_rps,
+              state.elevation_m, state.grade, state.distance_m, state.energy_j, sim.compass_deg,
+              fixes.east_m, fixes.north_m, fixes.accuracy_m, fixes.fix_count, fixes.last_fix_s)  # fmt: skip
+    return np.concatenate([[f[i] for f in fields], sim.sonar_in[i], sim.sonar_m[i]])
+
+
+@pytest.mark.parametrize("world_name", ["encinitas", "aldrich"])
+def test_the_python_float_path_of_one_robot_equals_the_batch_path_on_real_worlds(world_name: str) -> None:
+    """A batch of one (Python floats, nearby obstacles only) against robot 0 of a batch of two (numpy)."""
+    from bt_nav.sim.world import load_world
+
+    world = load_world(world_name)
+    one = BatchSimulation(world, seeds=(4,))
+    two = BatchSimulation(world, seeds=(4, 9))
+    rng = np.random.default_rng(0)
+    bumped = False
+    for _ in range(150):
+        throttle, steering = int(rng.choice([1500, 1600, 1700])), int(rng.choice([1400, 1425, 1500, 1600]))
+        hold = int(rng.integers(1, 30))
+        one.run(hold, throttle, steering)
+        two.run(hold, throttle, steering)
+        np.testing.assert_array_equal(_state_row(one, 0), _state_row(two, 0))
+        bumped |= bool(np.isfinite(one.sonar_m).any())
+    assert bumped  # the sonars ranged obstacles on the way
+
+
+def test_the_terrain_lookup_of_one_point_equals_the_worlds_queries() -> None:
+    from bt_nav.sim.simulation import _TerrainLookup
+    from bt_nav.sim.world import load_world
+
+    world = load_world("aldrich")
+    lookup = _TerrainLookup.of(world)
+    assert lookup.ids is not None
+    rng = np.random.default_rng(1)
+    east, north = rng.uniform(-250.0, 250.0, 3000), rng.uniform(-250.0, 250.0, 3000)  # some off the map
+    terrain, paved = world.terrain_at(east, north), world.on_sidewalk(east, north)
+    assert [lookup.terrain(e, n) for e, n in zip(east, north, strict=True)] == terrain.tolist()
+    assert [lookup.on_sidewalk(e, n) for e, n in zip(east, north, strict=True)] == paved.tolist()
+    flat = _TerrainLookup.of(FlatWorld())
+    assert flat.ids is None and flat.terrain(150.0, 0.0) == 1 and not flat.on_sidewalk(150.0, 0.0)
+
+
+def test_holding_a_command_over_many_steps_equals_stepping_one_at_a_time() -> None:
+    held = BatchSimulation(_world(), seeds=(8,))
+    stepped = BatchSimulation(_world(), seeds=(8,))
+    for k in range(12):
+        command = (1700, 1500 + 25 * (k % 5 - 2))
+        held.run(37, *command)
+        for _ in range(37):
+            stepped.step(*command)
+        np.testing.assert_array_equal(_state_row(held, 0), _state_row(stepped, 0))
+    assert held.state.distance_m[0] > 0.0

@@ -2,7 +2,8 @@
 
 The model is the lab's robot (DESIGN.md §5): a Dagu Wild Thumper 6WD chassis whose motor controller
 receives a throttle and a steering pulse and mixes them into left and right wheel speeds. Every
-function works on arrays over robots, so one robot and a batch of thousands share the same maths.
+function works on arrays over robots, so one robot and a batch of thousands share the same maths
+(`collides_one` is `collides` for one robot in Python floats, for the simulator's one-robot path).
 
 Description:
     Each side's pulse is ``throttle ± steering_mix × steering`` offset from 1500 µs; a side's wheel
@@ -33,6 +34,7 @@ Energy:
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -329,13 +331,22 @@ def respond(
     Friction holds the robot once a zero target has brought it below `RobotConfig.rest_speed_mps`
     (or the matching yaw rate), so a neutral command stops it rather than letting it creep forever.
     """
-    alpha_v = -np.expm1(-dt_s / config.speed_tau_s)
-    alpha_w = -np.expm1(-dt_s / config.yaw_tau_s)
+    alpha_v, alpha_w = response_gains(dt_s, config)
     speed = state.speed_mps + alpha_v * (speed_target - state.speed_mps)
     yaw = state.yaw_rate_rps + alpha_w * (yaw_target - state.yaw_rate_rps)
-    rest_yaw = config.rest_speed_mps / (0.5 * config.track_m)
+    rest_yaw = rest_yaw_rps(config)
     state.speed_mps = np.where((speed_target == 0.0) & (np.abs(speed) < config.rest_speed_mps), 0.0, speed)
     state.yaw_rate_rps = np.where((yaw_target == 0.0) & (np.abs(yaw) < rest_yaw), 0.0, yaw)
+
+
+def response_gains(dt_s: float, config: RobotConfig) -> tuple[float, float]:
+    """Fractions of the gap to the speed and yaw-rate targets closed in one step of `dt_s`."""
+    return float(-np.expm1(-dt_s / config.speed_tau_s)), float(-np.expm1(-dt_s / config.yaw_tau_s))
+
+
+def rest_yaw_rps(config: RobotConfig) -> float:
+    """Yaw rate below which friction holds a robot commanded not to turn (`rest_speed_mps` at a side)."""
+    return config.rest_speed_mps / (0.5 * config.track_m)
 
 
 def proposed_position(state: RobotState, motion: Motion) -> tuple[FloatArray, FloatArray]:
@@ -400,6 +411,38 @@ def collides(
         gap = _distance_to_segments(east_m, north_m, segments) - segments[None, :, 4]
         hit |= np.any(gap < radius_m, axis=1)
     return hit
+
+
+def collides_one(
+    east_m: float,
+    north_m: float,
+    radius_m: float,
+    circles: tuple[tuple[float, float, float], ...],
+    segments: tuple[tuple[float, float, float, float, float], ...],
+) -> bool:
+    """`collides` for one robot in Python floats, with the same arithmetic (so the same answer).
+
+    Args:
+        east_m: East position, m.
+        north_m: North position, m.
+        radius_m: Radius of the robot's bounding disc, m.
+        circles: Round obstacles: east, north, radius (m).
+        segments: Straight obstacles: e1, n1, e2, n2, half-thickness (m).
+    """
+    for ce, cn, r in circles:
+        de, dn = east_m - ce, north_m - cn
+        reach = r + radius_m
+        if de * de + dn * dn < reach * reach:
+            return True
+    for e1, n1, e2, n2, half in segments:
+        de, dn = e2 - e1, n2 - n1
+        length2 = max(de * de + dn * dn, 1e-12)
+        pe, pn = east_m - e1, north_m - n1
+        t = min(max((pe * de + pn * dn) / length2, 0.0), 1.0)
+        ce, cn = pe - t * de, pn - t * dn
+        if math.sqrt(ce * ce + cn * cn) - half < radius_m:
+            return True
+    return False
 
 
 def _distance_to_segments(east_m: FloatArray, north_m: FloatArray, segments: FloatArray) -> FloatArray:

@@ -20,6 +20,7 @@ Observation Space:
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -263,6 +264,12 @@ def inches_to_metres(inches: FloatArray, range_m: FloatArray) -> FloatArray:
     return metres
 
 
+def reach_m(config: SonarConfig) -> float:
+    """Farthest a sonar can see from the robot's centre: the mounts' offset plus the maximum range, m."""
+    offset = max(math.hypot(m.forward_m, m.left_m) for m in config.mounts)
+    return offset + config.max_range_in * METRES_PER_INCH
+
+
 def read_sonars(
     east_m: FloatArray,
     north_m: FloatArray,
@@ -278,16 +285,20 @@ def read_sonars(
         east_m: East position per robot, m.
         north_m: North position per robot, m.
         heading_deg: Heading per robot, clockwise from true north, degrees.
-        circles: Round obstacles, shape (K, 3).
-        segments: Straight obstacles, shape (L, 5).
+        circles: Round obstacles, shape (K, 3); those farther than `reach_m` from every robot may be
+            left out, which changes no reading.
+        segments: Straight obstacles, shape (L, 5), likewise.
         normals: Standard normal draws, shape (N, 3).
         config: Sonar parameters.
 
     Returns:
         Inches (quantised) and metres (inf for no echo), left/centre/right.
     """
-    rays = sonar_rays(east_m, north_m, heading_deg, config)
     max_range_m = config.max_range_in * METRES_PER_INCH
-    true_m = cone_ranges_m(cast_rays(rays, circles, segments, max_range_m), config)
+    if len(circles) or len(segments):
+        rays = sonar_rays(east_m, north_m, heading_deg, config)
+        true_m = cone_ranges_m(cast_rays(rays, circles, segments, max_range_m), config)
+    else:
+        true_m = np.full((len(east_m), 3), np.inf)
     inches = analog_inches(true_m, normals, config)
     return inches, inches_to_metres(inches, true_m)
