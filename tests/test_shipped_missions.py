@@ -1,0 +1,24 @@
+"""Every shipped mission validates and drives a short simulated mission."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from bt_nav.missions.loader import load_mission
+from bt_nav.settings import resolve_settings
+from bt_nav.trial import plan_trial, run_trial
+
+TREES = sorted((Path(__file__).parents[1] / "trees").glob("*.yaml"))
+
+
+@pytest.mark.parametrize("path", TREES, ids=[p.stem for p in TREES])
+def test_shipped_mission_runs_in_the_simulator(path: Path) -> None:
+    plan = plan_trial(load_mission(path), resolve_settings(seed=5, time_limit_s=90.0))
+    result = run_trial(plan)
+    assert result.reason in ("complete", "time_limit")
+    assert result.records[0].outcome.value == "reached"  # every route starts a few metres before WP1
+    assert sum(r.distance_m for r in result.records) > 20.0
+    names = {event.name for event in result.events}
+    assert {"mission_start", "arrival", "patience_draw", "mission_end"} <= names
