@@ -35,7 +35,7 @@ class TrialPlan:
 
     Args:
         mission: The mission as loaded (its patience replaced by any override).
-        world: World name or folder for the simulator.
+        world: World name or folder (the simulator's, or the one whose route the mission names).
         route_name: The world route, when the mission names one.
         waypoints: The route's waypoints.
         seed: The trial seed.
@@ -46,7 +46,7 @@ class TrialPlan:
     """
 
     mission: Mission
-    world: str
+    world: str | None
     route_name: str | None
     waypoints: tuple[Waypoint, ...]
     seed: int
@@ -77,7 +77,7 @@ def plan_trial(mission: Mission, settings: RunSettings) -> TrialPlan:
     from bt_nav.sim.world import load_world
 
     world = settings.world or mission.world
-    if world is None:
+    if world is None and (settings.driver == "sim" or mission.waypoints is None):
         raise ConfigError(f"{mission.source}: no world given; set `world:` in the mission or pass --world")
     if settings.serotonin is not None:
         params = mission.patience.model_dump(exclude={"serotonin", "reward_prior"})
@@ -86,6 +86,7 @@ def plan_trial(mission: Mission, settings: RunSettings) -> TrialPlan:
     if mission.waypoints is not None:
         waypoints = mission.waypoints
     else:
+        assert world is not None, "checked above: a world route needs a world"
         routes = load_world(world).routes
         if mission.route_name not in routes:
             raise ConfigError(
@@ -114,6 +115,8 @@ def make_sim_driver(plan: TrialPlan, clock: Clock) -> Driver:
     """The simulator driver for the plan's world, route start and seed."""
     from bt_nav.drivers.sim import SimDriver
 
+    if plan.world is None:
+        raise ConfigError("the simulator needs a world: set `world:` in the mission or pass --world")
     return SimDriver.for_world(plan.world, plan.route_name, seed=plan.seed, clock=clock)
 
 
