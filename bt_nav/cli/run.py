@@ -35,6 +35,7 @@ def run(
     from bt_nav.missions.loader import load_mission
     from bt_nav.trial import TrialLog, default_run_dir, plan_trial, run_trial
     from bt_nav.view.live import LiveView
+    from bt_nav.view.progress import MissionProgress
 
     settings = resolve_settings(
         world=world, serotonin=serotonin, seed=seed, speed=speed, driver=driver, live=live, out=out,
@@ -44,7 +45,11 @@ def run(
     run_dir = settings.out or default_run_dir(plan)
     log = TrialLog(run_dir, plan)
     console = Console()
-    view = LiveView(console if settings.live else Console(quiet=True), plan.speedup)
+    view: LiveView | MissionProgress
+    if settings.live or not console.is_terminal:
+        view = LiveView(console, plan.speedup)  # off a terminal: one plain line per event
+    else:
+        view = MissionProgress(console, len(plan.waypoints))
     try:
         with view:
             result = run_trial(plan, (*log.observers, view))

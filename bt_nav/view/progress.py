@@ -1,0 +1,65 @@
+"""A progress bar for runs without the live view: waypoints settled, clock time, ETA."""
+
+from __future__ import annotations
+
+import types
+
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+from bt_nav.blackboard.events import Event
+from bt_nav.blackboard.mission import WaypointOutcome
+from bt_nav.clock import Clock, WallClock
+from bt_nav.runner import StepRecord
+
+
+class MissionProgress:
+    """A `LoopObserver` showing how many waypoints are settled (reached, skipped or passed over).
+
+    Redrawn at most `max_rate_hz` times per wall second; use it as a context manager around the run.
+
+    Args:
+        console: The terminal to draw on.
+        waypoints: Number of waypoints of the route.
+        max_rate_hz: Most redraws per wall-clock second.
+        wall_clock: The wall clock that paces redraws.
+    """
+
+    def __init__(
+        self, console: Console, waypoints: int, max_rate_hz: float = 10.0, wall_clock: Clock | None = None
+    ) -> None:
+        self.progress = Progress(
+            TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
+            TextColumn("sim {task.fields[sim_s]:.0f} s"), TimeElapsedColumn(),
+            console=console, auto_refresh=False,
+        )  # fmt: skip
+        self.task = self.progress.add_task("waypoints", total=waypoints, sim_s=0.0)
+        self.min_interval_s = 1.0 / max_rate_hz
+        self.wall_clock = wall_clock or WallClock()
+        self._next_redraw_s = 0.0
+
+    def __enter__(self) -> MissionProgress:
+        self.progress.start()
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        trace: types.TracebackType | None,
+    ) -> None:
+        self.progress.refresh()
+        self.progress.stop()
+
+    def on_event(self, event: Event) -> None:
+        """Events change the bar through the mission state; nothing to do here."""
+
+    def on_step(self, step: StepRecord) -> None:
+        """Update the bar from the mission's records, at most `max_rate_hz` times per wall second."""
+        now = self.wall_clock.now()
+        if now < self._next_redraw_s and not step.mission.complete:
+            return
+        self._next_redraw_s = now + self.min_interval_s
+        settled = sum(record.outcome != WaypointOutcome.PENDING for record in step.mission.records)
+        self.progress.update(self.task, completed=settled, sim_s=step.t_s)
+        self.progress.refresh()
