@@ -16,7 +16,7 @@ FAR = float("inf")
 
 def test_obstacle_ahead_is_a_condition() -> None:
     expect_statuses(
-        BehaviourHarness(ObstacleAhead()),
+        BehaviourHarness(ObstacleAhead(clear_hold_s=0.0)),
         [
             (None, Status.FAILURE),  # no sonar reading yet
             (lambda h: h.sonar(1.0, 1.0, 1.0), Status.FAILURE),
@@ -47,7 +47,7 @@ def test_reflex_commands(
 
 
 def test_reflex_succeeds_once_clear_and_logs_each_new_side_once() -> None:
-    harness = BehaviourHarness(AvoidObstacle(threshold_m=0.5))
+    harness = BehaviourHarness(AvoidObstacle(threshold_m=0.5, clear_hold_s=0.0))
     expect_statuses(
         harness,
         [
@@ -89,4 +89,46 @@ def test_reflex_overrides_navigation_in_the_mission_tree() -> None:
     assert harness.command.is_neutral
     harness.sonar(FAR, FAR, FAR)
     harness.tick()
+    assert (harness.command.throttle_us, harness.command.steering_us) == (1600, 1500)  # driving past
+    assert harness.command.source == "AvoidObstacle"
+    for _ in range(20):  # the 2 s hold
+        harness.tick()
     assert harness.command.source == "GoToWaypoint"
+
+
+def test_the_condition_holds_for_clear_hold_s_after_the_last_echo() -> None:
+    near = (lambda h: h.sonar(0.2, FAR, FAR), Status.SUCCESS)
+    clear = (lambda h: h.sonar(FAR, FAR, FAR), Status.SUCCESS)
+    harness = BehaviourHarness(ObstacleAhead(clear_hold_s=1.0), period_s=0.25)
+    expect_statuses(harness, [near, clear, clear, clear, (None, Status.FAILURE)])
+
+
+def test_avoidance_drives_straight_past_then_succeeds() -> None:
+    harness = BehaviourHarness(AvoidObstacle(clear_hold_s=1.0), period_s=0.5)
+    expect_statuses(harness, [(lambda h: h.sonar(FAR, FAR, 0.2), Status.RUNNING),
+                              (lambda h: h.sonar(FAR, FAR, FAR), Status.RUNNING)])  # fmt: skip
+    assert (harness.command.throttle_us, harness.command.steering_us) == (1600, 1500)
+    expect_statuses(harness, [(None, Status.SUCCESS)])  # 1 s after the last echo
+
+
+def test_a_pinned_robot_backs_up_on_the_third_episode_in_30_s() -> None:
+    avoid = AvoidObstacle(clear_hold_s=0.0, reverse_s=1.0)
+    harness = BehaviourHarness(avoid, period_s=0.5)
+    for _ in range(2):  # two short episodes: the paper's swerve
+        harness.sonar(0.2, FAR, FAR)
+        assert harness.tick() == Status.RUNNING and harness.command.steering_us == 1600
+        harness.sonar(FAR, FAR, FAR)
+        assert harness.tick() == Status.SUCCESS
+    harness.sonar(0.2, FAR, FAR)
+    assert harness.tick() == Status.RUNNING
+    assert (harness.command.throttle_us, harness.command.steering_us) == (1400, 1500)
+    assert harness.tick() == Status.RUNNING and harness.command.throttle_us == 1400
+    assert harness.tick() == Status.RUNNING and harness.command.steering_us == 1600  # 1 s later: swerve
+    assert [e.fields["side"] for e in harness.events_named("obstacle")][-2:] == ["reversing", "left"]
+    never = BehaviourHarness(AvoidObstacle(clear_hold_s=0.0, reverse_s=None, name="Paper"), period_s=0.5)
+    for _ in range(5):
+        never.sonar(0.2, FAR, FAR)
+        never.tick()
+        never.sonar(FAR, FAR, FAR)
+        never.tick()
+    assert all(e.fields["side"] == "left" for e in never.events_named("obstacle"))

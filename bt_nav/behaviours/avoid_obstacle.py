@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import math
+from collections import deque
+
 from py_trees.common import Status
 
 from bt_nav.behaviours.base import NavBehaviour
@@ -12,12 +15,48 @@ from bt_nav.errors import ConfigError
 
 TEN_INCHES_M = 0.254
 """The lab robot's obstacle threshold: 10 inches."""
+CLEAR_HOLD_S = 2.0
+"""How long the reflex keeps control after the sonars clear, driving straight past the obstacle."""
+STUCK_EPISODES = 3
+"""Avoidance episodes within `STUCK_WINDOW_S` that mean the robot is pinned against an obstacle."""
+STUCK_WINDOW_S = 30.0
+"""Clock seconds over which avoidance episodes are counted."""
 
 
 def _check_threshold(threshold_m: float) -> float:
     if not threshold_m > 0.0:
         raise ConfigError(f"Expected `threshold_m` > 0, actually: {threshold_m}")
     return threshold_m
+
+
+def _check_hold(clear_hold_s: float) -> float:
+    if not clear_hold_s >= 0.0:
+        raise ConfigError(f"Expected `clear_hold_s` >= 0, actually: {clear_hold_s}")
+    return clear_hold_s
+
+
+class RecentObstacle:
+    """Hysteresis of the reflex: an obstacle counts as present until `hold_s` after it was last seen.
+
+    Without it the robot swerves, the sonar clears, navigation turns straight back at the obstacle,
+    and the two alternate forever in front of a tree (seen in 3 of 10 simulated Encinitas missions).
+
+    Args:
+        hold_s: Clock seconds after the last echo inside the threshold (0: the paper's pure reflex).
+    """
+
+    def __init__(self, hold_s: float) -> None:
+        self.hold_s = _check_hold(hold_s)
+        self.last_seen_s: float | None = None
+
+    def side(self, seen: str | None, now_s: float) -> str | None:
+        """The side seen now, else ``passing`` within the hold, else None."""
+        if seen is not None:
+            self.last_seen_s = now_s
+            return seen
+        if self.last_seen_s is not None and now_s - self.last_seen_s < self.hold_s:
+            return "passing"
+        return None
 
 
 def nearest_side(sonar: SonarRanges | None, threshold_m: float) -> str | None:
@@ -31,21 +70,30 @@ def nearest_side(sonar: SonarRanges | None, threshold_m: float) -> str | None:
 
 
 class ObstacleAhead(NavBehaviour):
-    """SUCCESS while any sonar reads closer than the threshold, else FAILURE (never RUNNING).
+    """SUCCESS while any sonar reads closer than the threshold and for `clear_hold_s` after, else FAILURE.
+
+    Never RUNNING.
 
     Args:
         name: Node name.
         threshold_m: Range below which an echo counts as an obstacle, in metres (10 in by default).
+        clear_hold_s: Clock seconds it stays SUCCESS after the last close echo (0: none).
     """
 
-    def __init__(self, name: str = "ObstacleAhead", threshold_m: float = TEN_INCHES_M) -> None:
+    def __init__(
+        self,
+        name: str = "ObstacleAhead",
+        threshold_m: float = TEN_INCHES_M,
+        clear_hold_s: float = CLEAR_HOLD_S,
+    ) -> None:
         super().__init__(name)
         self.threshold_m = _check_threshold(threshold_m)
+        self.recent = RecentObstacle(clear_hold_s)
         self.reads(keys.SONAR)
 
     def update(self) -> Status:
         """Check the three sonars."""
-        side = nearest_side(self.board.get(keys.SONAR), self.threshold_m)
+        side = self.recent.side(nearest_side(self.board.get(keys.SONAR), self.threshold_m), self.now())
         self.feedback_message = f"obstacle {side}" if side else "clear"
         return Status.SUCCESS if side else Status.FAILURE
 
@@ -56,12 +104,17 @@ class AvoidObstacle(NavBehaviour):
     Centre obstacle -> stop; left -> slow + sharp right; right -> slow + sharp left (the lab robot's
     rule). A static obstacle dead ahead would hold the robot forever, so after `escape_after_s` of a
     continuous centre block the robot turns sharply toward the side with more clearance; set it to
-    None for the paper's pure stop.
+    None for the paper's pure stop. For `clear_hold_s` after the sonars clear it drives slowly
+    straight on, past the obstacle (0 gives the paper's pure reflex). A robot pinned against an
+    obstacle that navigation keeps steering back into starts episode after episode: from the
+    `STUCK_EPISODES`-th episode within `STUCK_WINDOW_S` it first backs up for `reverse_s`.
 
     Args:
         name: Node name.
         threshold_m: Range below which an echo counts as an obstacle, in metres (10 in by default).
         escape_after_s: Clock seconds stopped at a centre obstacle before turning away (None: never).
+        clear_hold_s: Clock seconds of driving straight on after the last close echo.
+        reverse_s: Clock seconds of backing up when pinned (None: never back up, as the paper's robot).
         pulses: The robot's RC pulse map.
     """
 
@@ -70,6 +123,8 @@ class AvoidObstacle(NavBehaviour):
         name: str = "AvoidObstacle",
         threshold_m: float = TEN_INCHES_M,
         escape_after_s: float | None = 3.0,
+        clear_hold_s: float = CLEAR_HOLD_S,
+        reverse_s: float | None = 2.0,
         pulses: PulseMap | None = None,
     ) -> None:
         super().__init__(name)
@@ -77,26 +132,44 @@ class AvoidObstacle(NavBehaviour):
         if escape_after_s is not None and not escape_after_s >= 0.0:
             raise ConfigError(f"Expected `escape_after_s` >= 0 or None, actually: {escape_after_s}")
         self.escape_after_s = escape_after_s
+        self.clear_hold_s = _check_hold(clear_hold_s)
+        if reverse_s is not None and not reverse_s > 0.0:
+            raise ConfigError(f"Expected `reverse_s` > 0 or None, actually: {reverse_s}")
+        self.reverse_s = reverse_s
+        self.recent = RecentObstacle(clear_hold_s)
         self.pulses = pulses or PulseMap()
         self._last_side: str | None = None
         self._blocked_since_s: float | None = None
+        self._episode_starts_s: deque[float] = deque(maxlen=STUCK_EPISODES)
+        self._reverse_until_s = -math.inf
         self.reads(keys.SONAR)
         self.writes(keys.MOTOR)
 
     def initialise(self) -> None:
-        """A new avoidance episode: the next obstacle seen is logged."""
+        """A new avoidance episode: log the next obstacle; back up first if the robot seems pinned."""
         self._last_side = None
         self._blocked_since_s = None
+        self.recent = RecentObstacle(self.clear_hold_s)
+        now = self.now()
+        self._episode_starts_s.append(now)
+        pinned = (
+            len(self._episode_starts_s) == STUCK_EPISODES
+            and now - self._episode_starts_s[0] <= STUCK_WINDOW_S
+        )
+        if pinned and self.reverse_s is not None:
+            self._reverse_until_s = now + self.reverse_s
+            self._episode_starts_s.clear()
 
     def update(self) -> Status:
         """Command the reflex for the side that sees the obstacle."""
         sonar: SonarRanges | None = self.board.get(keys.SONAR)
-        side = nearest_side(sonar, self.threshold_m)
-        if side is None:
+        side = self.recent.side(nearest_side(sonar, self.threshold_m), self.now())
+        if side is None or sonar is None:
             self.feedback_message = "clear"
             return Status.SUCCESS
-        assert sonar is not None
-        if side == "centre":
+        if self.now() < self._reverse_until_s:
+            side = "reversing"
+        elif side == "centre":
             self._blocked_since_s = self._blocked_since_s if self._blocked_since_s is not None else self.now()
             if self.escape_after_s is not None and self.now() - self._blocked_since_s >= self.escape_after_s:
                 side = "escape_left" if sonar.left_m > sonar.right_m else "escape_right"
@@ -109,6 +182,8 @@ class AvoidObstacle(NavBehaviour):
             "right": (p.throttle_slow_us, p.steer_sharp_left_us),
             "escape_left": (p.throttle_slow_us, p.steer_sharp_left_us),
             "escape_right": (p.throttle_slow_us, p.steer_sharp_right_us),
+            "passing": (p.throttle_slow_us, p.steer_none_us),
+            "reversing": (p.throttle_reverse_us, p.steer_none_us),
         }[side]
         self.board.set(keys.MOTOR, MotorCommand(throttle, steering, self.name))
         if side != self._last_side:

@@ -28,6 +28,10 @@ class PulseMap(BaseModel):
     throttle_stop_us: int = Field(1500, ge=PULSE_MIN_US, le=PULSE_MAX_US)
     throttle_slow_us: int = Field(1600, ge=PULSE_MIN_US, le=PULSE_MAX_US)
     throttle_fast_us: int = Field(1700, ge=PULSE_MIN_US, le=PULSE_MAX_US)
+    throttle_reverse_us: int = Field(
+        1400, ge=PULSE_MIN_US, le=PULSE_MAX_US,
+        description="Backing up (the Wild Thumper's ESC reverses below neutral; the lab app never did).",
+    )  # fmt: skip
     steer_none_us: int = Field(1500, ge=PULSE_MIN_US, le=PULSE_MAX_US)
     steer_left_us: int = Field(1425, ge=PULSE_MIN_US, le=PULSE_MAX_US)
     steer_right_us: int = Field(1575, ge=PULSE_MIN_US, le=PULSE_MAX_US)

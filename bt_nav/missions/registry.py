@@ -30,7 +30,7 @@ from bt_nav.behaviours import (
     PatienceTimeout,
     Stop,
 )
-from bt_nav.behaviours.avoid_obstacle import TEN_INCHES_M
+from bt_nav.behaviours.avoid_obstacle import CLEAR_HOLD_S, TEN_INCHES_M
 from bt_nav.behaviours.timeout import Timeout
 from bt_nav.blackboard.command import PulseMap
 from bt_nav.errors import ConfigError
@@ -183,6 +183,9 @@ class ObstacleParams(Params):
     """Parameters of `obstacle_ahead`."""
 
     threshold_m: float = Field(TEN_INCHES_M, gt=0.0, description="Sonar range that counts as obstacle, m.")
+    clear_hold_s: float = Field(
+        CLEAR_HOLD_S, ge=0.0, description="Seconds the reflex holds after the sonars clear (0: the paper's)."
+    )
 
 
 class AvoidObstacleParams(ObstacleParams):
@@ -190,6 +193,9 @@ class AvoidObstacleParams(ObstacleParams):
 
     escape_after_s: float | None = Field(
         3.0, ge=0.0, description="Seconds stopped at a centre obstacle before turning away (null: never)."
+    )
+    reverse_s: float | None = Field(
+        2.0, gt=0.0, description="Seconds backing up when pinned against an obstacle (null: never)."
     )
 
 
@@ -298,11 +304,16 @@ def _leaf(name: str, make: Callable[[str], Behaviour], default_name: str, summar
 
 def _obstacle_types() -> list[NodeType[Any]]:
     def ahead(p: ObstacleParams, name: str, _: Sequence[Behaviour], __: BuildContext) -> Behaviour:
-        return ObstacleAhead(name=name, threshold_m=p.threshold_m)
+        return ObstacleAhead(name=name, threshold_m=p.threshold_m, clear_hold_s=p.clear_hold_s)
 
     def avoid(p: AvoidObstacleParams, name: str, _: Sequence[Behaviour], ctx: BuildContext) -> Behaviour:
         return AvoidObstacle(
-            name=name, threshold_m=p.threshold_m, escape_after_s=p.escape_after_s, pulses=ctx.pulses
+            name=name,
+            threshold_m=p.threshold_m,
+            escape_after_s=p.escape_after_s,
+            clear_hold_s=p.clear_hold_s,
+            reverse_s=p.reverse_s,
+            pulses=ctx.pulses,
         )
 
     return [

@@ -8,5 +8,7 @@ tree:
   children:
     - type: obstacle_ahead
       threshold_m: 0.254   # 10 inches
+      clear_hold_s: 2.0    # keep the reflex 2 s after the sonars clear, driving past the obstacle
     - type: avoid_obstacle
       threshold_m: 0.254
+      clear_hold_s: 2.0
