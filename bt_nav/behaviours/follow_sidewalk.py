@@ -1,0 +1,226 @@
+"""FollowSidewalk: keep to the sidewalk with a road segmenter and a DQN, still heading for the waypoint.
+
+DESIGN.md §8. Each decision segments the latest camera frame, pushes the downsampled mask onto a
+stack, and, among the actions whose Q-value is within `margin` of the best, takes the one whose
+expected turn best matches the bearing to the current waypoint; the action is then held for
+`hold_s` clock seconds. In shortcut mode it fails, so that `GoToWaypoint` drives the direct GPS
+bearing (the lab's skip switch); reaching a waypoint returns the mission to route mode, and road
+following takes over again.
+
+```
+Drive (selector, reactive)
+├── FollowSidewalk      FAILURE in shortcut mode or with no camera frame
+└── GoToWaypoint        the direct GPS-bearing shortcut
+```
+"""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+import py_trees
+from py_trees.common import Status
+
+from bt_nav import geo
+from bt_nav.behaviours.base import NavBehaviour
+from bt_nav.behaviours.go_to_waypoint import GoToWaypoint
+from bt_nav.behaviours.navigation import TargetTracker
+from bt_nav.blackboard import keys
+from bt_nav.blackboard.command import MotorCommand, PulseMap
+from bt_nav.blackboard.mission import MissionState
+from bt_nav.blackboard.sensors import CameraFrame, GpsFix, Heading
+from bt_nav.errors import ConfigError
+from bt_nav.patience import PatienceModel
+from bt_nav.policies.dqn import DQNAgent, FloatArray, MaskStack, choose_toward, footprint_on_road
+from bt_nav.policies.segmentation import Segmenter, load_segmenter
+from bt_nav.tree import create_mission_tree
+
+Behaviour = py_trees.behaviour.Behaviour
+ONLINE_ON_ROAD_REWARD = 1.0
+"""Online reward per decision while the road mask covers the robot's path (as in the env)."""
+ONLINE_OFF_ROAD_PENALTY = -10.0
+"""Online reward for a decision that finds the robot's path off the road (as in the env)."""
+
+
+def shipped_model(name: str) -> Path:
+    """Path of a checkpoint shipped in ``bt_nav/models`` (``dqn.pt``, ``segmenter.pt``)."""
+    return Path(str(resources.files("bt_nav") / "models" / name))
+
+
+class FollowSidewalk(NavBehaviour):
+    """Drive with the road-following policy toward the current target; SUCCESS on arrival.
+
+    SUCCESS on the first fix within `arrival_radius_m` of the target (the rule of `GoToWaypoint`).
+    FAILURE in shortcut mode, with no target, or with no camera frame younger than
+    `max_frame_age_s`, so that a selector falls through to `GoToWaypoint`. With no fresh fix or no
+    heading it stops and stays RUNNING. Otherwise RUNNING, holding each action for `hold_s`.
+
+    Args:
+        name: Node name.
+        agent: The DQN (None: load ``bt_nav/models/dqn.pt`` at setup).
+        segmenter: RGB frame -> road mask (None: load ``bt_nav/models/segmenter.pt`` at setup).
+        arrival_radius_m: A fix this close to the target (geodesic) counts as arrival, metres.
+        max_fix_age_s: Oldest GPS fix still trusted, clock seconds.
+        max_frame_age_s: Oldest camera frame still used, clock seconds.
+        hold_s: Clock seconds each chosen action is held.
+        margin: Actions within this much of the best Q-value are candidates for the waypoint tie-break.
+        learn: Learn online: explore epsilon-greedily and update the DQN after every decision, with
+            the reward read from the segmented mask under the robot's path.
+        throttle: Which named throttle pulse to drive at (`slow` or `fast`).
+        pulses: The robot's RC pulse map.
+
+    Raises:
+        ConfigError: For a non-positive radius, age or hold time, or a negative margin.
+    """
+
+    def __init__(
+        self,
+        name: str = "FollowSidewalk",
+        agent: DQNAgent | None = None,
+        segmenter: Segmenter | None = None,
+        arrival_radius_m: float = 20.0,
+        max_fix_age_s: float = 3.0,
+        max_frame_age_s: float = 2.0,
+        hold_s: float = 1.0,
+        margin: float = 1.0,
+        learn: bool = False,
+        throttle: Literal["slow", "fast"] = "slow",
+        pulses: PulseMap | None = None,
+    ) -> None:
+        super().__init__(name)
+        for field, value in (
+            ("arrival_radius_m", arrival_radius_m),
+            ("max_fix_age_s", max_fix_age_s),
+            ("max_frame_age_s", max_frame_age_s),
+            ("hold_s", hold_s),
+        ):
+            if not value > 0.0:
+                raise ConfigError(f"Expected `{field}` > 0, actually: {value}")
+        if margin < 0.0:
+            raise ConfigError(f"Expected `margin` >= 0, actually: {margin}")
+        self.agent, self.segmenter = agent, segmenter
+        self.arrival_radius_m, self.max_fix_age_s = arrival_radius_m, max_fix_age_s
+        self.max_frame_age_s, self.hold_s, self.margin, self.learn = max_frame_age_s, hold_s, margin, learn
+        self.pulses = pulses or PulseMap()
+        self.throttle_us = (
+            self.pulses.throttle_fast_us if throttle == "fast" else self.pulses.throttle_slow_us
+        )
+        self.tracker = TargetTracker()
+        self.action: int | None = None
+        self._hold_until_s = -np.inf
+        self._stack: MaskStack | None = None
+        self._last_obs: FloatArray | None = None
+        self.reads(keys.CAMERA, keys.GPS, keys.HEADING, keys.MISSION)
+        self.writes(keys.MOTOR)
+
+    def setup(self, **kwargs: Any) -> None:
+        """Take the clock; load the shipped DQN and segmenter where none were given."""
+        super().setup(**kwargs)
+        if self.agent is None:
+            self.agent = DQNAgent.load(shipped_model("dqn.pt"))
+        if self.segmenter is None:
+            self.segmenter = load_segmenter(shipped_model("segmenter.pt"))
+        cfg = self.agent.config
+        self._stack = MaskStack(cfg.stack, cfg.mask_width, cfg.mask_height)
+
+    def initialise(self) -> None:
+        """Decide afresh on the first tick: clear the hold and the mask stack."""
+        self._hold_until_s = -np.inf
+        self.action, self._last_obs = None, None
+        if self._stack is not None:
+            self._stack.clear()
+
+    def update(self) -> Status:
+        """Fail over to the shortcut, arrive, wait for sensors, or drive with the held action."""
+        mission: MissionState = self.board.get(keys.MISSION)
+        target, frame = mission.target, self._fresh_frame()
+        refusal = self._refusal(mission, frame)
+        if refusal is not None or target is None or frame is None:
+            self.feedback_message = refusal or "no target"
+            return Status.FAILURE
+        fix: GpsFix | None = self.board.get(keys.GPS)
+        heading: Heading | None = self.board.get(keys.HEADING)
+        if fix is None or heading is None or self.now() - fix.time_s > self.max_fix_age_s:
+            self._command(self.pulses.throttle_stop_us, self.pulses.steer_none_us)
+            self.feedback_message = f"stopped: no fresh GPS fix for {target.name}"
+            return Status.RUNNING
+        located = self.tracker.locate(fix, target)
+        if located.distance_m < self.arrival_radius_m:
+            self.feedback_message = f"arrived at {target.name} ({located.distance_m:.1f} m)"
+            return Status.SUCCESS
+        turn = geo.signed_turn_deg(heading.true_deg, located.bearing_deg)
+        if self.action is None or self.now() >= self._hold_until_s:
+            self.action, self._hold_until_s = self._decide(frame, turn), self.now() + self.hold_s
+        self._command(self.throttle_us, self._agent().config.steering_us[self.action])
+        self.feedback_message = (
+            f"{target.name}: {located.distance_m:.1f} m, turn {turn:+.0f}°, action {self.action}"
+        )
+        return Status.RUNNING
+
+    def terminate(self, new_status: Status) -> None:
+        """Drop the held action, so the next activation decides at once."""
+        self.action = None
+
+    def _agent(self) -> DQNAgent:
+        return self._parts()[0]
+
+    def _parts(self) -> tuple[DQNAgent, Segmenter, MaskStack]:
+        if self.agent is None or self.segmenter is None or self._stack is None:
+            raise ConfigError(f"behaviour '{self.name}' was ticked before setup()")
+        return self.agent, self.segmenter, self._stack
+
+    @staticmethod
+    def _refusal(mission: MissionState, frame: CameraFrame | None) -> str | None:
+        """Why road following must hand over to the shortcut behaviour now (None: it need not)."""
+        if mission.target is None:
+            return "no target: mission complete"
+        if mission.mode == "shortcut":
+            return f"shortcut mode: direct GPS bearing to {mission.target.name}"
+        return "no fresh camera frame" if frame is None else None
+
+    def _fresh_frame(self) -> CameraFrame | None:
+        frame: CameraFrame | None = self.board.get(keys.CAMERA)
+        if frame is None or self.now() - frame.time_s > self.max_frame_age_s:
+            return None
+        return frame
+
+    def _decide(self, frame: CameraFrame, turn_deg: float) -> int:
+        """Segment, stack, learn from the last decision if asked, then choose the next action."""
+        agent, segmenter, stack = self._parts()
+        obs = stack.push(segmenter(frame.image_rgb))
+        if self.learn and self._last_obs is not None and self.action is not None:
+            on_road = footprint_on_road(obs[-1])
+            reward = ONLINE_ON_ROAD_REWARD if on_road else ONLINE_OFF_ROAD_PENALTY
+            agent.observe(self._last_obs, self.action, reward, obs, terminated=not on_road)
+            self.emit("dqn_update", reward=reward, epsilon=agent.epsilon)
+        self._last_obs = obs
+        if self.learn:
+            agent.steps += 1
+            if agent.rng.random() < agent.epsilon:
+                return int(agent.rng.integers(agent.config.n_actions))
+        return choose_toward(agent.q_values(obs), turn_deg, self.margin, agent.config)
+
+    def _command(self, throttle_us: int, steering_us: int) -> None:
+        self.board.set(keys.MOTOR, MotorCommand(throttle_us, steering_us, self.name))
+
+
+def create_road_following_tree(
+    patience: PatienceModel, follow: FollowSidewalk, go_to: GoToWaypoint | None = None
+) -> Behaviour:
+    """The paper's mission tree with road following in the drive slot.
+
+    Args:
+        patience: The patience model governing targets.
+        follow: The road-following behaviour (tried first).
+        go_to: The direct GPS-bearing behaviour it falls back to (default `GoToWaypoint()` with the
+            same arrival radius as `follow`).
+
+    Returns:
+        The root behaviour.
+    """
+    shortcut = go_to or GoToWaypoint(arrival_radius_m=follow.arrival_radius_m)
+    drive = py_trees.composites.Selector("Drive", memory=False, children=[follow, shortcut])
+    return create_mission_tree(patience, drive=drive)

@@ -1,0 +1,451 @@
+"""Road / non-road segmentation of the 160 x 120 camera frames (DESIGN.md §8).
+
+Two segmenters with one call signature, RGB frame (H x W x 3 uint8) -> road mask (H x W bool):
+
+* `RoadSegmenter`, an ENet-style network (Paszke et al. 2016): an initial block that concatenates a
+  strided convolution with max pooling, bottlenecks with regular, dilated and asymmetric (5x1 then
+  1x5) convolutions, downsampling bottlenecks that keep their pooling indices, and an upsampling
+  decoder that unpools with them. Three halvings, so frame sides must be divisible by 8.
+* `ColourThresholdSegmenter`, the classical baseline: low saturation and not sky-blue in HSV,
+  smooth texture, then morphological opening and closing.
+
+No pretrained weights can be downloaded, so the network is trained on simulator renders of one
+park (`render_dataset`, `augment`, `train_segmenter`) and scored by intersection over union on
+renders of another (`iou`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+import torch
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+from torch import nn
+from torch.nn import functional
+
+from bt_nav.errors import ConfigError
+from bt_nav.policies.checkpoint import load_checkpoint, load_weights, save_checkpoint
+from bt_nav.sim.camera import Camera
+from bt_nav.sim.world import Pose, World
+
+Image = npt.NDArray[np.uint8]
+Mask = npt.NDArray[np.bool_]
+Segmenter = Callable[[Image], Mask]
+"""Anything that turns an RGB frame (H x W x 3 uint8) into a road mask (H x W bool)."""
+CHECKPOINT_KIND = "segmenter"
+
+
+class SegmenterConfig(BaseModel):
+    """Sizes of the ENet-style road segmenter."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    width: int = Field(160, ge=8, description="Input width, pixels (divisible by 8).")
+    height: int = Field(120, ge=8, description="Input height, pixels (divisible by 8).")
+    channels: tuple[int, int, int] = Field(
+        (16, 32, 48), description="Channels after the initial block and the two downsampling stages."
+    )
+    dropout: float = Field(0.05, ge=0.0, lt=1.0, description="Spatial dropout in the bottlenecks.")
+
+    @model_validator(mode="after")
+    def _check_sides(self) -> SegmenterConfig:
+        if self.width % 8 or self.height % 8:
+            raise ConfigError(f"Expected frame sides divisible by 8, actually: {self.width} x {self.height}")
+        if self.channels[0] <= 3:
+            raise ConfigError(f"Expected more than 3 initial channels, actually: {self.channels[0]}")
+        return self
+
+
+class InitialBlock(nn.Module):
+    """A 3x3 stride-2 convolution concatenated with 2x2 max pooling of the input, halving each side.
+
+    Args:
+        out_channels: Channels out (the pooled input supplies 3 of them).
+    """
+
+    def __init__(self, out_channels: int) -> None:
+        super().__init__()
+        self.conv = nn.Conv2d(3, out_channels - 3, 3, stride=2, padding=1, bias=False)
+        self.norm = nn.BatchNorm2d(out_channels)
+        self.act = nn.PReLU(out_channels)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """(N, 3, H, W) -> (N, out, H/2, W/2)."""
+        result: torch.Tensor = self.act(
+            self.norm(torch.cat([self.conv(x), functional.max_pool2d(x, 2)], dim=1))
+        )
+        return result
+
+
+def _conv_bn(conv: nn.Module, channels: int) -> nn.Sequential:
+    return nn.Sequential(conv, nn.BatchNorm2d(channels), nn.PReLU(channels))
+
+
+class Bottleneck(nn.Module):
+    """A residual bottleneck: 1x1 reduce, a regular, dilated or asymmetric conv, 1x1 expand.
+
+    Args:
+        channels: Channels in and out.
+        kind: ``regular`` (3x3), ``dilated`` (3x3 with `dilation`) or ``asymmetric`` (5x1 then 1x5).
+        dilation: Dilation of a ``dilated`` bottleneck.
+        dropout: Spatial dropout on the residual branch.
+    """
+
+    def __init__(self, channels: int, kind: str = "regular", dilation: int = 1, dropout: float = 0.0) -> None:
+        super().__init__()
+        inner = max(channels // 4, 4)
+        middle: nn.Module
+        if kind == "asymmetric":
+            middle = nn.Sequential(
+                nn.Conv2d(inner, inner, (5, 1), padding=(2, 0), bias=False),
+                nn.Conv2d(inner, inner, (1, 5), padding=(0, 2), bias=False),
+            )
+        else:
+            d = dilation if kind == "dilated" else 1
+            middle = nn.Conv2d(inner, inner, 3, padding=d, dilation=d, bias=False)
+        self.branch = nn.Sequential(
+            _conv_bn(nn.Conv2d(channels, inner, 1, bias=False), inner),
+            _conv_bn(middle, inner),
+            nn.Conv2d(inner, channels, 1, bias=False),
+            nn.BatchNorm2d(channels),
+            nn.Dropout2d(dropout),
+        )
+        self.act = nn.PReLU(channels)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """Same shape in and out."""
+        result: torch.Tensor = self.act(x + self.branch(x))
+        return result
+
+
+class DownsamplingBottleneck(nn.Module):
+    """Halve each side: max pooling (indices kept) plus zero-padded channels, and a strided branch.
+
+    Args:
+        in_channels: Channels in.
+        out_channels: Channels out (at least `in_channels`).
+        dropout: Spatial dropout on the branch.
+    """
+
+    def __init__(self, in_channels: int, out_channels: int, dropout: float = 0.0) -> None:
+        super().__init__()
+        inner = max(in_channels // 4, 4)
+        self.extra = out_channels - in_channels
+        self.branch = nn.Sequential(
+            _conv_bn(nn.Conv2d(in_channels, inner, 2, stride=2, bias=False), inner),
+            _conv_bn(nn.Conv2d(inner, inner, 3, padding=1, bias=False), inner),
+            nn.Conv2d(inner, out_channels, 1, bias=False),
+            nn.BatchNorm2d(out_channels),
+            nn.Dropout2d(dropout),
+        )
+        self.act = nn.PReLU(out_channels)
+
+    def forward(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(N, C, H, W) -> (N, out, H/2, W/2) and the pooling indices for the decoder."""
+        pooled, indices = functional.max_pool2d(x, 2, return_indices=True)
+        main = functional.pad(pooled, (0, 0, 0, 0, 0, self.extra))
+        result: torch.Tensor = self.act(main + self.branch(x))
+        return result, indices
+
+
+class UpsamplingBottleneck(nn.Module):
+    """Double each side: max unpooling with the encoder's indices, plus a transposed-conv branch.
+
+    Args:
+        in_channels: Channels in.
+        out_channels: Channels out (those of the matching encoder stage).
+    """
+
+    def __init__(self, in_channels: int, out_channels: int) -> None:
+        super().__init__()
+        inner = max(in_channels // 4, 4)
+        self.main = nn.Sequential(
+            nn.Conv2d(in_channels, out_channels, 1, bias=False), nn.BatchNorm2d(out_channels)
+        )
+        self.branch = nn.Sequential(
+            _conv_bn(nn.Conv2d(in_channels, inner, 1, bias=False), inner),
+            _conv_bn(
+                nn.ConvTranspose2d(inner, inner, 3, stride=2, padding=1, output_padding=1, bias=False), inner
+            ),
+            nn.Conv2d(inner, out_channels, 1, bias=False),
+            nn.BatchNorm2d(out_channels),
+        )
+        self.act = nn.PReLU(out_channels)
+
+    def forward(self, x: torch.Tensor, indices: torch.Tensor) -> torch.Tensor:
+        """(N, in, H, W) -> (N, out, 2H, 2W)."""
+        main = functional.max_unpool2d(
+            self.main(x), indices, (2, 2), output_size=(2 * x.shape[2], 2 * x.shape[3])
+        )
+        result: torch.Tensor = self.act(main + self.branch(x))
+        return result
+
+
+class ENet(nn.Module):
+    """The ENet-style encoder-decoder: one road logit per pixel.
+
+    Args:
+        config: Channel widths and dropout.
+    """
+
+    def __init__(self, config: SegmenterConfig) -> None:
+        super().__init__()
+        c0, c1, c2 = config.channels
+        p = config.dropout
+        self.initial = InitialBlock(c0)
+        self.down1 = DownsamplingBottleneck(c0, c1, p)
+        self.stage1 = Bottleneck(c1, dropout=p)
+        self.down2 = DownsamplingBottleneck(c1, c2, p)
+        self.stage2 = nn.Sequential(
+            Bottleneck(c2, "dilated", 2, p),
+            Bottleneck(c2, "asymmetric", dropout=p),
+            Bottleneck(c2, "dilated", 4, p),
+            Bottleneck(c2, "dilated", 8, p),
+        )
+        self.up1 = UpsamplingBottleneck(c2, c1)
+        self.stage3 = Bottleneck(c1)
+        self.up2 = UpsamplingBottleneck(c1, c0)
+        self.full = nn.ConvTranspose2d(c0, 1, 3, stride=2, padding=1, output_padding=1)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """(N, 3, H, W) in [-0.5, 0.5] -> (N, 1, H, W) road logits."""
+        x = self.initial(x)
+        x, indices1 = self.down1(x)
+        x, indices2 = self.down2(self.stage1(x))
+        x = self.stage3(self.up1(self.stage2(x), indices2))
+        x = self.up2(x, indices1)
+        result: torch.Tensor = self.full(x)
+        return result
+
+
+def to_tensor(images: Image) -> torch.Tensor:
+    """RGB frames (N, H, W, 3) or one frame (H, W, 3), uint8 -> (N, 3, H, W) float in [-0.5, 0.5]."""
+    batch = images[None] if images.ndim == 3 else images
+    return torch.from_numpy(np.ascontiguousarray(batch.transpose(0, 3, 1, 2))).float().div_(255.0).sub_(0.5)
+
+
+class RoadSegmenter:
+    """The trained network as a segmenter: frame in, road mask out (probability >= 0.5).
+
+    Args:
+        config: The network's sizes.
+        net: The network (a fresh one from `config` if None).
+    """
+
+    def __init__(self, config: SegmenterConfig | None = None, net: ENet | None = None) -> None:
+        self.config = config or SegmenterConfig()
+        self.net = net or ENet(self.config)
+        self.net.eval()
+
+    def __call__(self, image: Image) -> Mask:
+        """Road mask of one frame (H x W bool)."""
+        mask: Mask = self.predict(image[None])[0]
+        return mask
+
+    def predict(self, images: Image) -> Mask:
+        """Road masks of a batch of frames (N, H, W, 3) -> (N, H, W) bool.
+
+        Raises:
+            ConfigError: The frames are not the size the network was built for.
+        """
+        if images.shape[1:] != (self.config.height, self.config.width, 3):
+            raise ConfigError(
+                f"Expected frames of {self.config.height} x {self.config.width} x 3, "
+                f"actually: {' x '.join(map(str, images.shape[1:]))}"
+            )
+        with torch.no_grad():
+            logits = self.net(to_tensor(images))[:, 0]
+        return np.asarray(logits.numpy() >= 0.0, dtype=np.bool_)
+
+    def save(self, path: Path) -> None:
+        """Write the network and its config as a checkpoint."""
+        save_checkpoint(path, CHECKPOINT_KIND, self.config, self.net)
+
+
+def load_segmenter(path: Path) -> RoadSegmenter:
+    """A segmenter from a checkpoint written by `RoadSegmenter.save`.
+
+    Raises:
+        ConfigError: The file is missing, corrupted, not a segmenter, or does not match its config.
+    """
+    config, state_dict = load_checkpoint(path, CHECKPOINT_KIND, SegmenterConfig)
+    segmenter = RoadSegmenter(config)
+    load_weights(path, segmenter.net, state_dict)
+    segmenter.net.eval()
+    return segmenter
+
+
+@dataclass(frozen=True, slots=True)
+class ColourThresholdSegmenter:
+    """The classical baseline: grey (low-saturation, not sky-blue), smooth ground, then morphology.
+
+    The default thresholds are the best of a small grid search on renders of the training park
+    (encinitas), the same data the network is trained on.
+
+    Args:
+        max_saturation: Highest HSV saturation (0-255) counted as paving.
+        min_value: Darkest HSV value (0-255) counted as paving.
+        max_blue_excess: Largest blue-minus-red excess (levels) before a pixel counts as sky.
+        max_texture: Largest local standard deviation of grey levels (5x5) counted as paving.
+        kernel: Side of the square structuring element for opening and closing, pixels.
+    """
+
+    max_saturation: int = 70
+    min_value: int = 50
+    max_blue_excess: int = 40
+    max_texture: float = 80.0
+    kernel: int = 3
+
+    def __call__(self, image: Image) -> Mask:
+        """Road mask of one frame (H x W bool)."""
+        hsv = cv2.cvtColor(image, cv2.COLOR_RGB2HSV)
+        rgb = image.astype(np.int16)
+        grey = cv2.cvtColor(image, cv2.COLOR_RGB2GRAY).astype(np.float32)
+        mean = cv2.blur(grey, (5, 5))
+        texture = np.sqrt(np.maximum(cv2.blur(grey * grey, (5, 5)) - mean * mean, 0.0))
+        candidate = (
+            (hsv[:, :, 1] <= self.max_saturation)
+            & (hsv[:, :, 2] >= self.min_value)
+            & (rgb[:, :, 2] - rgb[:, :, 0] <= self.max_blue_excess)
+            & (texture <= self.max_texture)
+        )
+        kernel = np.ones((self.kernel, self.kernel), dtype=np.uint8)
+        opened = cv2.morphologyEx(candidate.astype(np.uint8), cv2.MORPH_OPEN, kernel)
+        return np.asarray(cv2.morphologyEx(opened, cv2.MORPH_CLOSE, kernel) > 0, dtype=np.bool_)
+
+
+def iou(predicted: Mask, truth: Mask) -> float:
+    """Intersection over union of the road class over all pixels of all frames (1.0 if both empty)."""
+    union = int(np.count_nonzero(predicted | truth))
+    return 1.0 if union == 0 else int(np.count_nonzero(predicted & truth)) / union
+
+
+def random_pose(world: World, rng: np.random.Generator, off_path_m: float = 3.0) -> Pose:
+    """A camera pose near a sidewalk: a point along one (in proportion to length), offset across it.
+
+    Half the poses look along the sidewalk (±45°), half in any direction.
+    """
+    lengths = np.array([np.sum(np.hypot(*np.diff(p, axis=0).T)) for p in world.sidewalk_polylines])
+    index = int(rng.choice(len(lengths), p=lengths / lengths.sum()))
+    line, width = world.sidewalk_polylines[index], world.sidewalk_widths_m[index]
+    segment = int(rng.integers(len(line) - 1))
+    a, b = line[segment], line[segment + 1]
+    along = math.degrees(math.atan2(b[0] - a[0], b[1] - a[1]))
+    centre = a + rng.random() * (b - a)
+    normal = np.array([math.cos(math.radians(along)), -math.sin(math.radians(along))])
+    point = centre + normal * rng.uniform(-(width / 2 + off_path_m), width / 2 + off_path_m)
+    if rng.random() < 0.5:
+        heading = along + 180.0 * int(rng.integers(2)) + rng.uniform(-45.0, 45.0)
+    else:
+        heading = rng.uniform(0.0, 360.0)
+    return Pose(float(point[0]), float(point[1]), heading % 360.0)
+
+
+def render_dataset(world: World, frames: int, seed: int) -> tuple[Image, Mask]:
+    """Render frames from random poses near the world's sidewalks.
+
+    Args:
+        world: The park.
+        frames: Number of frames.
+        seed: Seed of the poses and of the camera's lighting and noise.
+
+    Returns:
+        Images (N, 120, 160, 3) uint8 and ground-truth road masks (N, 120, 160) bool.
+    """
+    rng = np.random.default_rng(seed)
+    camera = Camera(world, seed=seed)
+    pairs = [camera.render(random_pose(world, rng)) for _ in range(frames)]
+    return np.stack([p[0] for p in pairs]), np.stack([p[1] for p in pairs])
+
+
+def augment(image: Image, mask: Mask, rng: np.random.Generator) -> tuple[Image, Mask]:
+    """Random lighting, colour cast, blur, sensor noise and a left-right flip of one frame."""
+    frame = image.astype(np.float32)
+    frame = (frame - 128.0) * rng.uniform(0.7, 1.3) + 128.0 + rng.uniform(-30.0, 30.0)
+    frame *= rng.normal(1.0, 0.08, size=3).astype(np.float32)
+    sigma = rng.uniform(0.0, 1.2)
+    if sigma > 0.3:
+        frame = np.asarray(cv2.GaussianBlur(frame, (0, 0), sigma), dtype=np.float32)
+    frame += rng.normal(0.0, rng.uniform(0.0, 8.0), size=frame.shape).astype(np.float32)
+    out = np.asarray(np.clip(frame, 0.0, 255.0), dtype=np.uint8)
+    if rng.random() < 0.5:
+        return np.ascontiguousarray(out[:, ::-1]), np.ascontiguousarray(mask[:, ::-1])
+    return out, mask
+
+
+@dataclass(frozen=True, slots=True)
+class SegmenterStep:
+    """Progress of segmenter training.
+
+    Args:
+        iteration: Gradient steps taken.
+        loss: Training loss of this step (binary cross-entropy plus soft Dice).
+    """
+
+    iteration: int
+    loss: float
+
+
+def train_segmenter(
+    images: Image,
+    masks: Mask,
+    iterations: int,
+    seed: int = 0,
+    config: SegmenterConfig | None = None,
+    batch_size: int = 16,
+    learning_rate: float = 3e-3,
+    on_step: Callable[[SegmenterStep], object] | None = None,
+) -> RoadSegmenter:
+    """Train a segmenter on rendered frames, augmenting every sample.
+
+    Args:
+        images: Training frames (N, H, W, 3) uint8.
+        masks: Their road masks (N, H, W) bool.
+        iterations: Gradient steps.
+        seed: Seed of torch's weights and of batch sampling and augmentation.
+        config: Network sizes (defaults if None).
+        batch_size: Frames per step.
+        learning_rate: Peak Adam learning rate (cosine-annealed to zero).
+        on_step: Called after each step.
+
+    Returns:
+        The trained segmenter, in eval mode.
+    """
+    rng = np.random.default_rng(seed)
+    torch.manual_seed(seed)
+    segmenter = RoadSegmenter(config)
+    net = segmenter.net
+    net.train()
+    optimiser = torch.optim.Adam(net.parameters(), lr=learning_rate)
+    schedule = torch.optim.lr_scheduler.OneCycleLR(optimiser, learning_rate, total_steps=max(iterations, 1))
+    for iteration in range(1, iterations + 1):
+        pairs = [augment(images[i], masks[i], rng) for i in rng.integers(0, len(images), size=batch_size)]
+        x = to_tensor(np.stack([p[0] for p in pairs]))
+        y = torch.from_numpy(np.stack([p[1] for p in pairs])).float()[:, None]
+        logits = net(x)
+        prob = torch.sigmoid(logits)
+        dice = 1.0 - (2.0 * (prob * y).sum() + 1.0) / (prob.sum() + y.sum() + 1.0)
+        loss = functional.binary_cross_entropy_with_logits(logits, y) + dice
+        optimiser.zero_grad(set_to_none=True)
+        torch.autograd.backward(loss)
+        optimiser.step()
+        schedule.step()
+        if on_step is not None:
+            on_step(SegmenterStep(iteration, float(loss.item())))
+    net.eval()
+    return segmenter
+
+
+def evaluate(segmenter: Segmenter, images: Image, masks: Mask) -> float:
+    """IoU of a segmenter over a set of frames (all pixels pooled)."""
+    if isinstance(segmenter, RoadSegmenter):
+        predicted = np.concatenate([segmenter.predict(images[i : i + 64]) for i in range(0, len(images), 64)])
+    else:
+        predicted = np.stack([segmenter(image) for image in images])
+    return iou(predicted, masks)

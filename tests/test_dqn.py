@@ -1,0 +1,138 @@
+"""The DQN parts: replay buffer, epsilon, double-DQN learning, the waypoint tie-break, checkpoints."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from bt_nav.errors import ConfigError
+from bt_nav.policies.dqn import (
+    DQNAgent,
+    DQNConfig,
+    MaskStack,
+    ReplayBuffer,
+    choose_toward,
+    footprint_on_road,
+    linear_epsilon,
+)
+
+torch.set_num_threads(1)
+TINY = DQNConfig(mask_width=16, mask_height=12, hidden=16, batch_size=8, learning_starts=8, buffer_size=64)
+
+
+def test_replay_buffer_is_preallocated_and_wraps() -> None:
+    buffer = ReplayBuffer(4, (1, 2, 2), np.random.default_rng(0))
+    assert buffer.obs.shape == (4, 1, 2, 2) and buffer.obs.dtype == np.uint8
+    for i in range(6):
+        buffer.add(
+            np.full((1, 2, 2), i / 10, np.float32), i % 5, float(i), np.ones((1, 2, 2), np.float32), i == 5
+        )
+    assert len(buffer) == 4
+    assert sorted(buffer.rewards.tolist()) == [2.0, 3.0, 4.0, 5.0]
+    obs, actions, rewards, next_obs, terminated = buffer.sample(16)
+    assert obs.shape == (16, 1, 2, 2) and next_obs.max() == pytest.approx(1.0)
+    assert set(rewards.tolist()) <= {2.0, 3.0, 4.0, 5.0} and actions.dtype == torch.int64
+    assert terminated.dtype == torch.float32
+
+
+def test_epsilon_decays_linearly_then_holds() -> None:
+    cfg = DQNConfig(epsilon_start=1.0, epsilon_end=0.1, epsilon_decay_steps=100)
+    assert [round(linear_epsilon(s, cfg), 3) for s in (0, 50, 100, 1000)] == [1.0, 0.55, 0.1, 0.1]
+
+
+def test_config_checks_one_turn_per_action() -> None:
+    with pytest.raises(ConfigError, match="action_turn_deg"):
+        DQNConfig(steering_us=(1400, 1600), action_turn_deg=(-80.0, 0.0, 80.0))
+    assert DQNConfig(steering_us=(1450, 1550), action_turn_deg=(-30.0, 30.0)).n_actions == 2
+
+
+def test_learns_a_one_step_bandit() -> None:
+    """Action 3 pays 1, the rest 0, and every step ends the episode: Q(3) must come out on top."""
+    agent = DQNAgent(TINY, seed=0)
+    obs = np.zeros(TINY.observation_shape, np.float32)
+    for step in range(300):
+        action = step % TINY.n_actions
+        agent.observe(obs, action, 1.0 if action == 3 else 0.0, obs, terminated=True)
+    q = agent.q_values(obs)
+    assert int(np.argmax(q)) == 3
+    assert q[3] == pytest.approx(1.0, abs=0.2)
+
+
+def test_target_network_syncs_every_n_updates() -> None:
+    agent = DQNAgent(TINY.model_copy(update={"target_update_every": 5}), seed=0)
+    obs = np.zeros(TINY.observation_shape, np.float32)
+    for _ in range(TINY.learning_starts):
+        agent.buffer.add(obs, 0, 1.0, obs, False)
+    for _ in range(4):
+        agent.update()
+    pairs = lambda: zip(agent.q.parameters(), agent.target.parameters(), strict=True)  # noqa: E731
+    differs = any(not torch.equal(a, b) for a, b in pairs())
+    agent.update()
+    same = all(torch.equal(a, b) for a, b in pairs())
+    assert differs and same
+
+
+@pytest.mark.parametrize(
+    ("margin", "turn_deg", "expected"),
+    [(0.0, 60.0, 2), (1.0, 60.0, 3), (1.0, -70.0, 1), (1.0, -170.0, 1), (14.0, -170.0, 0), (0.15, 60.0, 3)],
+)
+def test_tie_break_takes_the_near_best_action_closest_to_the_bearing(
+    margin: float, turn_deg: float, expected: int
+) -> None:
+    q = np.array([-3.0, 9.2, 10.0, 9.9, 8.0], np.float32)
+    assert choose_toward(q, turn_deg, margin, DQNConfig()) == expected
+
+
+def test_mask_stack_starts_full_and_shifts() -> None:
+    stack = MaskStack(3, 4, 3)
+    first = stack.push(np.zeros((12, 16), bool))
+    assert first.shape == (3, 3, 4) and first.max() == 0.0
+    shifted = stack.push(np.ones((12, 16), bool))
+    assert shifted[:2].max() == 0.0 and shifted[2].min() == 1.0
+
+
+def test_footprint_is_the_ground_just_ahead() -> None:
+    mask = np.zeros((30, 40), np.float32)
+    assert not footprint_on_road(mask)
+    mask[25:, 14:27] = 1.0
+    assert footprint_on_road(mask)
+
+
+def test_checkpoint_round_trip(tmp_path: Path) -> None:
+    agent = DQNAgent(TINY, seed=3)
+    agent.save(tmp_path / "dqn.pt")
+    loaded = DQNAgent.load(tmp_path / "dqn.pt")
+    obs = np.random.default_rng(0).random(TINY.observation_shape, dtype=np.float32)
+    assert loaded.config == TINY
+    assert loaded.epsilon == pytest.approx(TINY.epsilon_end)  # trained: no exploring from scratch
+    np.testing.assert_array_equal(loaded.q_values(obs), agent.q_values(obs))
+
+
+def test_corrupted_checkpoint_names_the_file(tmp_path: Path) -> None:
+    path = tmp_path / "broken.pt"
+    path.write_bytes(b"not a checkpoint")
+    with pytest.raises(ConfigError, match=r"broken\.pt.*not a readable"):
+        DQNAgent.load(path)
+    with pytest.raises(ConfigError, match="no such file"):
+        DQNAgent.load(tmp_path / "missing.pt")
+
+
+def test_mismatched_checkpoint_names_the_mismatch(tmp_path: Path) -> None:
+    path = tmp_path / "dqn.pt"
+    DQNAgent(TINY).save(path)
+    payload = torch.load(path, weights_only=True)
+    payload["config"]["stack"] = 3  # the weights were built for 2 masks
+    torch.save(payload, path)
+    with pytest.raises(ConfigError, match=r"dqn\.pt.*do not match.*size mismatch"):
+        DQNAgent.load(path)
+    payload["kind"] = "segmenter"
+    torch.save(payload, path)
+    with pytest.raises(ConfigError, match="expected kind 'dqn'"):
+        DQNAgent.load(path)
+    payload["kind"], payload["config"]["gamma"] = "dqn", 2.0
+    torch.save(payload, path)
+    with pytest.raises(ConfigError, match="invalid config"):
+        DQNAgent.load(path)

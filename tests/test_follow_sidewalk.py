@@ -1,0 +1,169 @@
+"""FollowSidewalk through py_trees ticks on the fake clock."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+from py_trees.common import Status
+
+from bt_nav.behaviours.follow_sidewalk import FollowSidewalk, create_road_following_tree, shipped_model
+from bt_nav.blackboard import keys
+from bt_nav.blackboard.mission import Waypoint
+from bt_nav.blackboard.sensors import CameraFrame
+from bt_nav.errors import ConfigError
+from bt_nav.patience import PatienceModel
+from bt_nav.policies.dqn import DQNAgent, DQNConfig
+from bt_nav.testing import BehaviourHarness, expect_statuses
+from tests.geometry import ORIGIN, offset
+
+torch.set_num_threads(1)
+TARGET = Waypoint(*ORIGIN, name="WP1")
+CONFIG = DQNConfig(mask_width=16, mask_height=12, hidden=16, batch_size=4, learning_starts=4)
+
+
+class ScriptedAgent(DQNAgent):
+    """A DQN whose Q-values are set by the test; counts how often it is asked."""
+
+    def __init__(self, q: list[float]) -> None:
+        super().__init__(CONFIG)
+        self.q_script = np.array(q, np.float32)
+        self.calls = 0
+
+    def q_values(self, obs: np.ndarray) -> np.ndarray:
+        self.calls += 1
+        return self.q_script
+
+
+def _road(image: np.ndarray) -> np.ndarray:
+    return np.asarray(image[:, :, 0] > 100, dtype=np.bool_)
+
+
+def _harness(agent: DQNAgent | None = None, **params: object) -> BehaviourHarness:
+    follow = FollowSidewalk(agent=agent or ScriptedAgent([0, 0, 1, 0, 0]), segmenter=_road, **params)  # type: ignore[arg-type]
+    return BehaviourHarness(follow, route=(TARGET,))
+
+
+def _sensors(distance_m: float = 50.0, heading_deg: float = 0.0, road: bool = True):
+    lat, lon = offset(*ORIGIN, 180.0, distance_m)  # the target is due north
+
+    def script(h: BehaviourHarness) -> None:
+        image = np.full((120, 160, 3), 200 if road else 0, np.uint8)
+        h.gps(lat, lon).heading(heading_deg).set(keys.CAMERA, CameraFrame(image, h.clock.now()))
+
+    return script
+
+
+def test_drives_then_succeeds_on_the_first_fix_inside_the_radius() -> None:
+    expect_statuses(
+        _harness(),
+        [
+            (_sensors(50.0), Status.RUNNING),
+            (_sensors(20.1), Status.RUNNING),
+            (_sensors(19.9), Status.SUCCESS),
+        ],
+    )
+
+
+def test_fails_in_shortcut_mode_so_go_to_waypoint_drives() -> None:
+    harness = _harness()
+    harness.mission.mode = "shortcut"
+    expect_statuses(harness, [(_sensors(), Status.FAILURE)])
+    assert "shortcut" in harness.root.feedback_message
+
+
+def test_fails_without_a_camera_frame_or_with_a_stale_one() -> None:
+    harness = _harness(max_frame_age_s=1.0)
+    lat, lon = offset(*ORIGIN, 180.0, 50.0)
+    expect_statuses(harness, [(lambda h: h.gps(lat, lon).heading(0.0), Status.FAILURE)])
+    assert "camera" in harness.root.feedback_message
+    expect_statuses(
+        harness, [(_sensors(), Status.RUNNING)] + [(None, Status.RUNNING)] * 10 + [(None, Status.FAILURE)]
+    )
+
+
+def test_stops_and_waits_without_a_fix() -> None:
+    harness = _harness()
+    image = np.zeros((120, 160, 3), np.uint8)
+    expect_statuses(
+        harness, [(lambda h: h.set(keys.CAMERA, CameraFrame(image, h.clock.now())), Status.RUNNING)]
+    )
+    assert harness.command.is_neutral
+
+
+def test_holds_each_action_for_one_second_of_clock_time() -> None:
+    agent = ScriptedAgent([0, 0, 1, 0, 0])
+    harness = _harness(agent)
+    for _ in range(25):  # 2.5 s at 10 Hz: decisions at 0, 1 and 2 s
+        _sensors()(harness)
+        assert harness.tick() == Status.RUNNING
+    assert agent.calls == 3
+    assert harness.command.steering_us == 1500 and harness.command.throttle_us == 1600
+
+
+@pytest.mark.parametrize(
+    ("q", "heading_deg", "steering_us"),
+    [
+        ([0, 0, 1.0, 0.8, 0], 300.0, 1575),  # target 60° right, slight right near-best: take it
+        ([-5, -5, 1.0, -5, -5], 300.0, 1500),  # turns far below the best: stay straight
+        ([0.5, 0, 1.0, 0, 0], 80.0, 1400),  # target 80° left: sharp left within the margin
+        ([0, 0.9, 1.0, 0, 0], 0.0, 1500),  # on the bearing already: straight
+    ],
+)
+def test_tie_break_steers_toward_the_waypoint(q: list[float], heading_deg: float, steering_us: int) -> None:
+    harness = _harness(ScriptedAgent(q), margin=1.0)
+    _sensors(heading_deg=heading_deg)(harness)
+    harness.tick()
+    assert harness.command.steering_us == steering_us
+
+
+def test_learns_online_from_the_mask_under_the_robot() -> None:
+    agent = DQNAgent(CONFIG.model_copy(update={"epsilon_decay_steps": 1}))
+    harness = _harness(agent, learn=True)
+    for road in (True, True, False, True, True, True):
+        for _ in range(10):
+            _sensors(road=road)(harness)
+            harness.tick()
+    assert len(agent.buffer) == 5 and agent.updates >= 1
+    assert sorted(set(agent.buffer.rewards[:5].tolist())) == [-10.0, 1.0]
+    assert len(harness.events_named("dqn_update")) == 5
+
+
+def test_in_the_mission_tree_the_shortcut_is_driven_by_go_to_waypoint() -> None:
+    follow = FollowSidewalk(agent=ScriptedAgent([0, 0, 1, 0, 0]), segmenter=_road)
+    patience = PatienceModel()
+    harness = BehaviourHarness(create_road_following_tree(patience, follow), route=(TARGET,))
+    harness.set(keys.SONAR, None)
+    _sensors(heading_deg=300.0)(harness)
+    harness.tick()
+    assert harness.command.source == "FollowSidewalk"
+    harness.mission.mode = "shortcut"
+    _sensors(heading_deg=300.0)(harness)
+    harness.tick()
+    assert harness.command.source == "GoToWaypoint"
+
+
+def test_reaching_a_waypoint_in_shortcut_mode_switches_road_following_back_on() -> None:
+    follow = FollowSidewalk(agent=ScriptedAgent([0, 0, 1, 0, 0]), segmenter=_road)
+    far = Waypoint(*offset(*ORIGIN, 0.0, 200.0), name="WP2")
+    harness = BehaviourHarness(create_road_following_tree(PatienceModel(), follow), route=(TARGET, far))
+    harness.mission.mode = "shortcut"
+    _sensors(distance_m=10.0)(harness)  # within 20 m of WP1
+    harness.tick()
+    assert harness.mission.target_index == 1 and harness.mission.mode == "route"
+    _sensors(distance_m=10.0)(harness)
+    harness.tick()
+    assert harness.command.source == "FollowSidewalk"
+
+
+def test_parameters_are_checked() -> None:
+    with pytest.raises(ConfigError, match="hold_s"):
+        FollowSidewalk(hold_s=0.0)
+    with pytest.raises(ConfigError, match="margin"):
+        FollowSidewalk(margin=-1.0)
+
+
+@pytest.mark.skipif(not shipped_model("dqn.pt").exists(), reason="no shipped checkpoints")
+def test_loads_the_shipped_models_when_none_are_given() -> None:
+    harness = BehaviourHarness(FollowSidewalk(), route=(TARGET,))
+    expect_statuses(harness, [(_sensors(), Status.RUNNING)])
