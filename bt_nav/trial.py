@@ -14,6 +14,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import py_trees
+
+from bt_nav.blackboard import keys
 from bt_nav.blackboard.mission import Waypoint
 from bt_nav.clock import Clock, PacedClock, SimClock, WallClock
 from bt_nav.drivers.base import Driver
@@ -111,13 +114,22 @@ def make_clock(speedup: float | None) -> Clock:
     return SimClock() if speedup is None else PacedClock(speedup)
 
 
-def make_sim_driver(plan: TrialPlan, clock: Clock) -> Driver:
-    """The simulator driver for the plan's world, route start and seed."""
+def reads_key(root: py_trees.behaviour.Behaviour, key: str) -> bool:
+    """True when some behaviour of the tree declares read access to a blackboard key."""
+    return any(key in client.read for node in root.iterate() for client in node.blackboards)
+
+
+def make_sim_driver(plan: TrialPlan, clock: Clock, root: py_trees.behaviour.Behaviour) -> Driver:
+    """The simulator driver for the plan's world, route start and seed.
+
+    The camera (the costliest sensor to simulate) renders only when a behaviour of the tree reads it.
+    """
     from bt_nav.drivers.sim import SimDriver
 
     if plan.world is None:
         raise ConfigError("the simulator needs a world: set `world:` in the mission or pass --world")
-    return SimDriver.for_world(plan.world, plan.route_name, seed=plan.seed, clock=clock)
+    camera = reads_key(root, keys.CAMERA)
+    return SimDriver.for_world(plan.world, plan.route_name, seed=plan.seed, clock=clock, camera=camera)
 
 
 def make_robot_driver(settings: RunSettings, clock: Clock) -> Driver:
@@ -159,9 +171,10 @@ def run_trial(
         clock = clock or WallClock()
         driver = driver or make_robot_driver(plan.settings, clock)
     clock = clock or make_clock(plan.speedup)
+    root = plan.mission.build_tree()
     loop = ControlLoop(
-        driver or make_sim_driver(plan, clock),
-        plan.mission.build_tree(),
+        driver or make_sim_driver(plan, clock, root),
+        root,
         clock,
         plan.waypoints,
         rate_hz=plan.rate_hz,
