@@ -8,7 +8,7 @@ from typing import Annotated
 import typer
 
 from bt_nav import __version__
-from bt_nav.cli import doctor, run, train, tree, view_commands
+from bt_nav.cli import doctor, experiment, run, train, tree, view_commands
 from bt_nav.errors import BtNavError, FileLoadError
 
 app = typer.Typer(
@@ -36,7 +36,7 @@ def _root(
     """Behaviour-tree GPS navigation with neuromodulated patience."""
 
 
-for command_group in (run, tree, view_commands, train, doctor):
+for command_group in (run, tree, view_commands, experiment, train, doctor):
     command_group.register(app)
 
 

@@ -1,0 +1,102 @@
+"""`experiment paper`: the paper's protocol over N seeds, run, CSV, statistics, figures, report."""
+
+from __future__ import annotations
+
+import platform
+from dataclasses import dataclass
+from pathlib import Path
+
+from rich.console import Console
+
+from bt_nav.clock import WallClock
+from bt_nav.experiments.figures import (
+    model_mean_quit_s,
+    sample_tracks,
+    skip_time_histograms,
+    waypoint_skip_rates,
+)
+from bt_nav.experiments.protocol import (
+    DEFAULT_TREES,
+    PAPER_CONDITIONS,
+    Overrides,
+    available_conditions,
+    expand,
+)
+from bt_nav.experiments.report import PAPER_SKIP_TIME_S, ReportRow, print_table, report_rows, write_markdown
+from bt_nav.experiments.results import TrialOutcome, write_trials_csv
+from bt_nav.experiments.runner import Backend, plan_for, run_trials
+from bt_nav.experiments.summary import ConditionSummary, by_key, summarise
+
+
+@dataclass(frozen=True, slots=True)
+class PaperRun:
+    """What `run_paper` produced.
+
+    Args:
+        outcomes: Every trial, in protocol order.
+        summaries: Statistics per condition that ran.
+        rows: The comparison rows.
+        missing: Conditions skipped because their mission file is absent.
+        wall_s: Wall-clock seconds spent running trials.
+        files: Files written.
+    """
+
+    outcomes: tuple[TrialOutcome, ...]
+    summaries: dict[str, ConditionSummary]
+    rows: tuple[ReportRow, ...]
+    missing: tuple[str, ...]
+    wall_s: float
+    files: tuple[Path, ...]
+
+
+def run_paper(
+    seeds: int,
+    out: Path,
+    workers: int | None = None,
+    backend: Backend = "local",
+    trees: Path = DEFAULT_TREES,
+    overrides: Overrides | None = None,
+    progress: bool = True,
+    console: Console | None = None,
+) -> PaperRun:
+    """Run the paper's protocol `seeds` times and write `trials.csv`, figures and `report.md` to `out`.
+
+    Args:
+        seeds: Repetitions of each condition's set of trials.
+        out: Output folder (created).
+        workers: Worker processes (default: one per core).
+        backend: ``local`` or ``ray``.
+        trees: Folder holding the mission files.
+        overrides: Changes applied to every trial (for quick or test runs: a shorter time limit).
+        progress: Show a progress bar.
+        console: Where the table goes.
+    """
+    console = console or Console()
+    present, missing = available_conditions(PAPER_CONDITIONS, trees)
+    specs = expand(present, seeds, trees, overrides)
+    wall = WallClock()
+    outcomes = run_trials(specs, workers, backend, progress)
+    wall_s = wall.now()
+    summaries = {key: summarise(key, group) for key, group in by_key(outcomes).items()}
+    models = {spec.condition: plan_for(spec).mission.patience for spec in specs if spec.repetition == 0}
+    rows = report_rows(summaries)
+    print_table(rows, console)
+    files = [write_trials_csv(out / "trials.csv", outcomes)]
+    figures = [
+        skip_time_histograms(summaries, models, PAPER_SKIP_TIME_S, out / "skip_times.png"),
+        waypoint_skip_rates(summaries, out / "waypoint_skip_rates.png"),
+        *sample_tracks(
+            outcomes, {s.condition: plan_for(s).route_name for s in specs if s.repetition == 0}, out
+        ),
+    ]
+    header = (
+        f"{seeds} repetitions of each condition's set of trials, {len(outcomes)} trials in {wall_s:.0f} s "
+        f"wall ({backend} backend, {workers or 'all'} workers, Python {platform.python_version()}). "
+        "Intervals are 95%: Student-t over trials or sets, a cluster bootstrap over trials for mean skip "
+        "times."
+    )
+    model_means = {key: model_mean_quit_s(model) for key, model in models.items()}
+    files.append(write_markdown(out / "report.md", rows, summaries, model_means, header, figures))
+    return PaperRun(
+        tuple(outcomes), summaries, tuple(rows), tuple(c.key for c in missing), wall_s, tuple(files + figures)
+    )

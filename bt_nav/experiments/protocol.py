@@ -1,0 +1,177 @@
+"""The paper's protocol as data: conditions, trials per set, seeds, and the trials they expand to.
+
+Each condition is one row of the paper's experiments (DESIGN.md §7): a mission file, a serotonin level,
+and the number of trials that made one set in the field (6 at Encinitas, 4 at Aldrich, 1 with road
+following). A set is repeated over N seeds ("repetitions"). The seed of (repetition, trial) comes from a
+hash of the condition's seed group, so it is the same in every process and for every worker count, and
+conditions that share a group (low and high serotonin in one park) see the same simulated noise: a
+paired, common-random-numbers comparison.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from bt_nav.errors import ConfigError
+
+DEFAULT_TREES = Path("trees")
+"""Where the shipped mission files live (relative to the repository root)."""
+
+
+@dataclass(frozen=True, slots=True)
+class Condition:
+    """One experimental condition of the paper.
+
+    Args:
+        key: Short name used in tables and file names (``encinitas_low``).
+        title: Human-readable label.
+        mission_file: Mission file name inside the trees folder.
+        world: The world it runs in.
+        serotonin: The serotonin label (``low``/``high``) as the report shows it.
+        trials_per_set: Trials that made one set in the paper.
+        seed_group: Conditions with the same group share seeds (paired comparison).
+    """
+
+    key: str
+    title: str
+    mission_file: str
+    world: str
+    serotonin: str
+    trials_per_set: int
+    seed_group: str
+
+    def mission_path(self, trees: Path = DEFAULT_TREES) -> Path:
+        """The mission file of this condition inside `trees`."""
+        return trees / self.mission_file
+
+
+ENCINITAS_LOW = Condition(
+    "encinitas_low", "Encinitas, low 5-HT", "encinitas_low.yaml", "encinitas", "low", 6, "encinitas"
+)
+ENCINITAS_HIGH = Condition(
+    "encinitas_high", "Encinitas, high 5-HT", "encinitas_high.yaml", "encinitas", "high", 6, "encinitas"
+)
+ALDRICH_HIGH = Condition(
+    "aldrich_high", "Aldrich, high 5-HT", "aldrich_high.yaml", "aldrich", "high", 4, "aldrich"
+)
+ALDRICH_ROAD = Condition(
+    "aldrich_road_following",
+    "Aldrich, road following",
+    "aldrich_road_following.yaml",
+    "aldrich",
+    "high",
+    1,
+    "aldrich",
+)
+
+PAPER_CONDITIONS: tuple[Condition, ...] = (ENCINITAS_LOW, ENCINITAS_HIGH, ALDRICH_HIGH, ALDRICH_ROAD)
+"""The paper's four experiments, in the order of its results section."""
+
+
+@dataclass(frozen=True, slots=True)
+class Overrides:
+    """Changes to a mission for one trial (None: as the mission file says).
+
+    Args:
+        serotonin: A serotonin level in [0, 1] or ``low``/``high``.
+        time_limit_s: Mission time limit, clock seconds.
+        rate_hz: Control rate.
+        arrival_radius_m: Arrival radius of every `go_to_waypoint` node.
+        gps_scale: Factor on the world's GPS error sigma (bias and white noise), everywhere.
+        spacing_m: Resample the route to waypoints about this far apart along it.
+    """
+
+    serotonin: str | None = None
+    time_limit_s: float | None = None
+    rate_hz: float | None = None
+    arrival_radius_m: float | None = None
+    gps_scale: float | None = None
+    spacing_m: float | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class TrialSpec:
+    """One trial to run: which mission, which repetition and trial, its seed and its overrides.
+
+    Args:
+        condition: The condition's key.
+        mission_path: The mission file.
+        world: The world's name (for the CSV).
+        serotonin: The serotonin label for the CSV (the override's when given).
+        repetition: Index of the repeated set (0-based).
+        trial: Index of the trial within the set (0-based).
+        seed: The trial's seed.
+        overrides: Changes to the mission.
+        record_track: Keep the true track (for figures of sample trials).
+        label: Extra column for sweeps (the swept value), empty otherwise.
+    """
+
+    condition: str
+    mission_path: Path
+    world: str
+    serotonin: str
+    repetition: int
+    trial: int
+    seed: int
+    overrides: Overrides = field(default_factory=Overrides)
+    record_track: bool = False
+    label: str = ""
+
+
+def trial_seed(seed_group: str, repetition: int, trial: int) -> int:
+    """The seed of one trial: a stable 63-bit hash of (group, repetition, trial), never `hash()`."""
+    digest = hashlib.blake2b(f"{seed_group}/{repetition}/{trial}".encode(), digest_size=8).digest()
+    return int.from_bytes(digest, "big") >> 1
+
+
+def available_conditions(
+    conditions: Iterable[Condition] = PAPER_CONDITIONS, trees: Path = DEFAULT_TREES
+) -> tuple[tuple[Condition, ...], tuple[Condition, ...]]:
+    """Split conditions into those whose mission file exists and those whose file is missing."""
+    present = tuple(c for c in conditions if c.mission_path(trees).is_file())
+    missing = tuple(c for c in conditions if not c.mission_path(trees).is_file())
+    return present, missing
+
+
+def expand(
+    conditions: Sequence[Condition],
+    seeds: int,
+    trees: Path = DEFAULT_TREES,
+    overrides: Overrides | None = None,
+    tracks_per_condition: int = 1,
+) -> list[TrialSpec]:
+    """Every trial of `seeds` repetitions of each condition's set, in a fixed order.
+
+    Args:
+        conditions: The conditions to run (their mission files must exist).
+        seeds: Repetitions of each condition's set of trials.
+        trees: The folder holding the mission files.
+        overrides: Changes applied to every trial.
+        tracks_per_condition: The first this many trials of each condition keep their track.
+    """
+    if seeds < 1:
+        raise ConfigError(f"Expected `seeds` >= 1, actually: {seeds}")
+    changes = overrides or Overrides()
+    specs: list[TrialSpec] = []
+    for condition in conditions:
+        serotonin = changes.serotonin or condition.serotonin
+        for repetition in range(seeds):
+            for trial in range(condition.trials_per_set):
+                number = repetition * condition.trials_per_set + trial
+                specs.append(
+                    TrialSpec(
+                        condition=condition.key,
+                        mission_path=condition.mission_path(trees),
+                        world=condition.world,
+                        serotonin=serotonin,
+                        repetition=repetition,
+                        trial=trial,
+                        seed=trial_seed(condition.seed_group, repetition, trial),
+                        overrides=changes,
+                        record_track=number < tracks_per_condition,
+                    )
+                )
+    return specs

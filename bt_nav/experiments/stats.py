@@ -1,0 +1,181 @@
+"""Means with 95 % confidence intervals, for trial metrics, pooled skip times and skip counts.
+
+Three kinds of interval, each for the question it answers:
+
+- `mean_ci`: a per-trial metric (completion time, energy) over independent trials: Student-t.
+- `ratio_ci`: the paper's "average time before skipping", a mean over skip *events*. Events in one
+  trial are not independent, so trials are resampled (a paired bootstrap of per-trial sums and counts,
+  `scipy.stats.bootstrap`, BCa) and the statistic is sum of skip times over number of skips.
+- `count_ci`: skips per set of trials (6 at Encinitas), one count per repetition. The mean count gets a
+  t-interval over repetitions and an exact Poisson (Garwood) interval on the total; the spread of
+  single counts (the 2.5-97.5 % range) is what one field set, like the paper's, could show.
+  `poisson_exact_ci` also gives the interval a single observed count supports: 9 skips is consistent
+  with a true mean from 4.1 to 17.1, 2 skips with 0.24 to 7.2.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+from scipy import stats
+
+CONFIDENCE = 0.95
+_BOOTSTRAP_RESAMPLES = 2000
+_BOOTSTRAP_SEED = 20190101
+
+
+@dataclass(frozen=True, slots=True)
+class Estimate:
+    """A mean and its confidence interval.
+
+    Args:
+        mean: The point estimate (NaN without data).
+        low: Lower end of the interval (NaN when it cannot be computed).
+        high: Upper end of the interval.
+        n: Observations behind it (trials, events or repetitions).
+        method: How the interval was computed.
+    """
+
+    mean: float
+    low: float
+    high: float
+    n: int
+    method: str
+
+    def covers(self, value: float) -> bool:
+        """True when `value` lies inside the interval."""
+        return self.low <= value <= self.high
+
+    def text(self, digits: int = 1) -> str:
+        """``mean [low, high]``, or ``n/a`` without data."""
+        if math.isnan(self.mean):
+            return "n/a"
+        if math.isnan(self.low):
+            return f"{self.mean:.{digits}f} [CI n/a]"
+        return f"{self.mean:.{digits}f} [{self.low:.{digits}f}, {self.high:.{digits}f}]"
+
+
+@dataclass(frozen=True, slots=True)
+class CountSummary:
+    """Counts per repetition (for instance skips per 6 trials).
+
+    Args:
+        mean: Mean count per repetition, with a t-interval.
+        poisson: Mean count per repetition, with the exact Poisson interval on the total.
+        range_low: 2.5 % quantile of single counts.
+        range_high: 97.5 % quantile of single counts.
+        distribution: How many repetitions showed each count (index = count).
+    """
+
+    mean: Estimate
+    poisson: Estimate
+    range_low: float
+    range_high: float
+    distribution: tuple[int, ...]
+
+    def share_at_least(self, count: int) -> float:
+        """Fraction of repetitions with at least `count`."""
+        total = sum(self.distribution)
+        return sum(self.distribution[count:]) / total if total else math.nan
+
+    def share_at_most(self, count: int) -> float:
+        """Fraction of repetitions with at most `count`."""
+        total = sum(self.distribution)
+        return sum(self.distribution[: count + 1]) / total if total else math.nan
+
+
+def _nan_estimate(n: int, method: str) -> Estimate:
+    return Estimate(math.nan, math.nan, math.nan, n, method)
+
+
+def mean_ci(values: Sequence[float] | npt.ArrayLike, confidence: float = CONFIDENCE) -> Estimate:
+    """Mean of independent observations with a Student-t interval (no interval for n < 2)."""
+    data = np.asarray(values, dtype=float)
+    n = int(data.size)
+    if n == 0:
+        return _nan_estimate(0, "t")
+    mean = float(data.mean())
+    if n < 2:
+        return Estimate(mean, math.nan, math.nan, n, "t")
+    sem = float(data.std(ddof=1)) / math.sqrt(n)
+    if sem == 0.0:
+        return Estimate(mean, mean, mean, n, "t")
+    half = float(stats.t.ppf(0.5 + confidence / 2.0, n - 1)) * sem
+    return Estimate(mean, mean - half, mean + half, n, "t")
+
+
+def _ratio(
+    sums: npt.NDArray[np.float64], counts: npt.NDArray[np.float64], axis: int = -1
+) -> npt.NDArray[np.float64]:
+    total = np.sum(counts, axis=axis)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ratio: npt.NDArray[np.float64] = np.sum(sums, axis=axis) / total
+    return ratio
+
+
+def ratio_ci(
+    sums: Sequence[float] | npt.ArrayLike,
+    counts: Sequence[float] | npt.ArrayLike,
+    confidence: float = CONFIDENCE,
+) -> Estimate:
+    """Pooled mean sum(sums) / sum(counts) over clusters (trials), with a cluster bootstrap BCa interval.
+
+    Args:
+        sums: Per-trial sum of the quantity (for instance the skip times of the trial).
+        counts: Per-trial number of events (skips).
+        confidence: Coverage of the interval.
+
+    Returns:
+        The pooled mean; `n` is the number of events.
+    """
+    s, c = np.asarray(sums, dtype=float), np.asarray(counts, dtype=float)
+    events = int(c.sum())
+    if events == 0:
+        return _nan_estimate(0, "cluster bootstrap")
+    mean = float(s.sum() / c.sum())
+    if events < 2 or int(np.count_nonzero(c)) < 2:
+        return Estimate(mean, math.nan, math.nan, events, "cluster bootstrap")
+    result = stats.bootstrap(
+        (s, c),
+        _ratio,
+        paired=True,
+        vectorized=True,
+        confidence_level=confidence,
+        n_resamples=_BOOTSTRAP_RESAMPLES,
+        method="BCa",
+        rng=np.random.default_rng(_BOOTSTRAP_SEED),
+    )
+    low, high = float(result.confidence_interval.low), float(result.confidence_interval.high)
+    if math.isnan(low) or math.isnan(high):
+        low, high = (float(q) for q in np.nanpercentile(result.bootstrap_distribution, [2.5, 97.5]))
+    return Estimate(mean, low, high, events, "cluster bootstrap (BCa)")
+
+
+def poisson_exact_ci(
+    count: int, exposure: float = 1.0, confidence: float = CONFIDENCE
+) -> tuple[float, float]:
+    """Exact (Garwood) interval for a Poisson mean from `count` events over `exposure` units."""
+    alpha = 1.0 - confidence
+    low = 0.0 if count == 0 else float(stats.chi2.ppf(alpha / 2.0, 2 * count)) / 2.0
+    high = float(stats.chi2.ppf(1.0 - alpha / 2.0, 2 * count + 2)) / 2.0
+    return low / exposure, high / exposure
+
+
+def count_ci(counts: Sequence[int] | npt.ArrayLike, confidence: float = CONFIDENCE) -> CountSummary:
+    """Summarise one count per repetition: mean with t and Poisson intervals, range and distribution."""
+    data = np.asarray(counts, dtype=np.int64)
+    n = int(data.size)
+    if n == 0:
+        nan = _nan_estimate(0, "t")
+        return CountSummary(nan, _nan_estimate(0, "Poisson exact"), math.nan, math.nan, ())
+    t_estimate = mean_ci(data.astype(float), confidence)
+    low, high = poisson_exact_ci(int(data.sum()), n, confidence)
+    poisson = Estimate(float(data.mean()), low, high, n, "Poisson exact")
+    tail = (1.0 - confidence) / 2.0
+    range_low, range_high = (float(q) for q in np.quantile(data, [tail, 1.0 - tail]))
+    distribution = tuple(int(k) for k in np.bincount(data))
+    return CountSummary(t_estimate, poisson, range_low, range_high, distribution)
