@@ -11,7 +11,7 @@ from rich.console import Console
 from bt_nav.errors import ConfigError
 
 BackendOption = Annotated[
-    str, typer.Option(help="local (worker processes) or ray (a Ray cluster; pip install 'bt_nav[ray]').")
+    str, typer.Option(help="local (worker processes) or ray (a Ray cluster; pip install 'bt_nav\\[ray]').")
 ]
 WorkersOption = Annotated[int | None, typer.Option(help="Worker processes (default: one per CPU core).")]
 TreesOption = Annotated[Path, typer.Option(help="Folder holding the mission files.")]
