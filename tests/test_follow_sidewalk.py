@@ -2,20 +2,27 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 import torch
 from py_trees.common import Status
+from pydantic import ValidationError
 
 from bt_nav.behaviours.follow_sidewalk import FollowSidewalk, create_road_following_tree, shipped_model
 from bt_nav.blackboard import keys
 from bt_nav.blackboard.mission import Waypoint
 from bt_nav.blackboard.sensors import CameraFrame
 from bt_nav.errors import ConfigError
+from bt_nav.missions.loader import load_mission, tree_signature
+from bt_nav.missions.registry import BuildContext, FollowSidewalkParams, default_registry
 from bt_nav.patience import PatienceModel
 from bt_nav.policies.dqn import DQNAgent, DQNConfig
 from bt_nav.testing import BehaviourHarness, expect_statuses
 from tests.geometry import ORIGIN, offset
+
+ROAD_MISSION = Path(__file__).parents[1] / "trees" / "aldrich_road_following.yaml"
 
 torch.set_num_threads(1)
 TARGET = Waypoint(*ORIGIN, name="WP1")
@@ -82,6 +89,18 @@ def test_fails_without_a_camera_frame_or_with_a_stale_one() -> None:
     )
 
 
+def test_fails_over_to_go_to_waypoint_while_no_road_is_in_view() -> None:
+    agent = ScriptedAgent([0, 0, 1, 0, 0])
+    harness = _harness(agent, min_road_fraction=0.05)
+    expect_statuses(harness, [(_sensors(road=False), Status.FAILURE)] * 5)
+    assert harness.root.feedback_message == "no road in view" and agent.calls == 0
+    statuses = []
+    for _ in range(7):  # the refusal lasts one hold (1 s at 10 Hz) before the next look
+        _sensors(road=True)(harness)
+        statuses.append(harness.tick())
+    assert statuses[:4] == [Status.FAILURE] * 4 and statuses[-1] == Status.RUNNING and agent.calls == 1
+
+
 def test_stops_and_waits_without_a_fix() -> None:
     harness = _harness()
     image = np.zeros((120, 160, 3), np.uint8)
@@ -124,9 +143,10 @@ def test_learns_online_from_the_mask_under_the_robot() -> None:
         for _ in range(10):
             _sensors(road=road)(harness)
             harness.tick()
-    assert len(agent.buffer) == 5 and agent.updates >= 1
-    assert sorted(set(agent.buffer.rewards[:5].tolist())) == [-10.0, 1.0]
-    assert len(harness.events_named("dqn_update")) == 5
+    # decisions at 1, 2, 4, 5 s learn; leaving the road (2 s) ends the episode, so 3 s starts afresh
+    assert len(agent.buffer) == 4 and agent.updates >= 1
+    assert agent.buffer.rewards[:4].tolist() == [1.0, -10.0, 1.0, 1.0]
+    assert len(harness.events_named("dqn_update")) == 4
 
 
 def test_in_the_mission_tree_the_shortcut_is_driven_by_go_to_waypoint() -> None:
@@ -161,9 +181,38 @@ def test_parameters_are_checked() -> None:
         FollowSidewalk(hold_s=0.0)
     with pytest.raises(ConfigError, match="margin"):
         FollowSidewalk(margin=-1.0)
+    with pytest.raises(ConfigError, match="min_road_fraction"):
+        FollowSidewalk(min_road_fraction=1.5)
 
 
 @pytest.mark.skipif(not shipped_model("dqn.pt").exists(), reason="no shipped checkpoints")
 def test_loads_the_shipped_models_when_none_are_given() -> None:
     harness = BehaviourHarness(FollowSidewalk(), route=(TARGET,))
     expect_statuses(harness, [(_sensors(), Status.RUNNING)])
+
+
+def test_the_shipped_yaml_mission_builds_the_road_following_tree() -> None:
+    mission = load_mission(ROAD_MISSION)
+    follow = FollowSidewalk(agent=ScriptedAgent([0, 0, 1, 0, 0]), segmenter=_road)
+    expected = create_road_following_tree(mission.patience, follow)
+    assert tree_signature(mission.build_tree()) == tree_signature(expected)
+
+
+def test_yaml_parameters_reach_the_behaviour_and_model_paths_resolve() -> None:
+    node_type = default_registry().get("follow_sidewalk")
+    assert node_type is not None
+    params = FollowSidewalkParams(hold_s=0.5, margin=2.0, learn=True, dqn_model="models/dqn.pt")
+    built = node_type.build(params, "Follow", [], BuildContext())
+    assert isinstance(built, FollowSidewalk)
+    assert (built.hold_s, built.margin, built.learn) == (0.5, 2.0, True)
+    assert built.dqn_path == shipped_model("dqn.pt").resolve()
+    assert built.segmenter_path == shipped_model("segmenter.pt")
+
+
+def test_yaml_parameters_are_validated() -> None:
+    with pytest.raises(ValidationError, match="hold_s"):
+        FollowSidewalkParams(hold_s=0.0)
+    with pytest.raises(ValidationError, match="no checkpoint file"):
+        FollowSidewalkParams(segmenter_model="models/missing.pt")
+    with pytest.raises(ValidationError, match="extra"):
+        FollowSidewalkParams.model_validate({"hold_seconds": 1.0})

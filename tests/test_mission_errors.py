@@ -160,7 +160,8 @@ EXPECTED: list[tuple[str, list[str]]] = [
         "node_without_type.yaml",
         [
             "node_without_type.yaml:7:3: node needs a `type`; known: advance_waypoint, "
-            "avoid_obstacle, choose_shortcut, failure_is_running, failure_is_success, go_to_waypoint,"
+            "avoid_obstacle, choose_shortcut, failure_is_running, failure_is_success, follow_sidewalk,"
+            " go_to_waypoint,"
             " inverter, mission_complete, obstacle_ahead, one_shot, parallel, pass_through, "
             "patience_timeout, repeat, retry, running_is_failure, running_is_success, selector, "
             "sequence, stop, subtree, success_is_failure, success_is_running, timeout",

@@ -39,9 +39,10 @@ def write(folder: Path, name: str, text: str) -> Path:
     return path
 
 
-def test_shipped_missions_are_the_three_of_the_paper() -> None:
+def test_shipped_missions_are_the_papers() -> None:
     assert [path.name for path in SHIPPED] == [
         "aldrich_high.yaml",
+        "aldrich_road_following.yaml",
         "encinitas_high.yaml",
         "encinitas_low.yaml",
     ]
@@ -62,6 +63,7 @@ def test_every_shipped_file_validates_builds_and_carries_the_schema_comment(path
         ("encinitas_low", "encinitas", "encinitas_community_park", 0.50),
         ("encinitas_high", "encinitas", "encinitas_community_park", 0.95),
         ("aldrich_high", "aldrich", "aldrich_road_following", 0.95),
+        ("aldrich_road_following", "aldrich", "aldrich_road_following", 0.95),
     ],
 )
 def test_shipped_mission_settings(name: str, world: str, route: str, reward_prior: float) -> None:

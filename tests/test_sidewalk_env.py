@@ -97,3 +97,12 @@ def test_training_refuses_an_env_of_another_shape() -> None:
     agent = DQNAgent(DQNConfig(stack=3))
     with pytest.raises(ConfigError, match="shape"):
         train_in_env(agent, SidewalkFollowEnv(), episodes=1)
+
+
+def test_stable_baselines3_dqn_learns_on_the_env_unchanged() -> None:
+    sb3 = pytest.importorskip("stable_baselines3")
+    env = SidewalkFollowEnv(max_steps=8)
+    model = sb3.DQN("MlpPolicy", env, learning_starts=8, batch_size=4, buffer_size=64, seed=0, device="cpu")
+    model.learn(total_timesteps=24)
+    action, _ = model.predict(env.reset(seed=0)[0], deterministic=True)
+    assert env.action_space.contains(np.int64(action))

@@ -9,7 +9,7 @@ following takes over again.
 
 ```
 Drive (selector, reactive)
-├── FollowSidewalk      FAILURE in shortcut mode or with no camera frame
+├── FollowSidewalk      FAILURE in shortcut mode, with no camera frame, or with no road in view
 └── GoToWaypoint        the direct GPS-bearing shortcut
 ```
 """
@@ -54,26 +54,32 @@ class FollowSidewalk(NavBehaviour):
     """Drive with the road-following policy toward the current target; SUCCESS on arrival.
 
     SUCCESS on the first fix within `arrival_radius_m` of the target (the rule of `GoToWaypoint`).
-    FAILURE in shortcut mode, with no target, or with no camera frame younger than
-    `max_frame_age_s`, so that a selector falls through to `GoToWaypoint`. With no fresh fix or no
+    FAILURE in shortcut mode, with no target, with no camera frame younger than `max_frame_age_s`,
+    or when less than `min_road_fraction` of the segmented mask is road (checked once per hold), so
+    that a selector falls through to `GoToWaypoint`. With no fresh fix or no
     heading it stops and stays RUNNING. Otherwise RUNNING, holding each action for `hold_s`.
 
     Args:
         name: Node name.
-        agent: The DQN (None: load ``bt_nav/models/dqn.pt`` at setup).
-        segmenter: RGB frame -> road mask (None: load ``bt_nav/models/segmenter.pt`` at setup).
+        agent: The DQN (None: load `dqn_path` at setup).
+        segmenter: RGB frame -> road mask (None: load `segmenter_path` at setup).
+        dqn_path: DQN checkpoint loaded when no `agent` is given (None: ``bt_nav/models/dqn.pt``).
+        segmenter_path: Segmenter checkpoint loaded when no `segmenter` is given (None:
+            ``bt_nav/models/segmenter.pt``).
         arrival_radius_m: A fix this close to the target (geodesic) counts as arrival, metres.
         max_fix_age_s: Oldest GPS fix still trusted, clock seconds.
         max_frame_age_s: Oldest camera frame still used, clock seconds.
         hold_s: Clock seconds each chosen action is held.
         margin: Actions within this much of the best Q-value are candidates for the waypoint tie-break.
+        min_road_fraction: Share of the downsampled mask that must be road for the policy to drive.
         learn: Learn online: explore epsilon-greedily and update the DQN after every decision, with
             the reward read from the segmented mask under the robot's path.
         throttle: Which named throttle pulse to drive at (`slow` or `fast`).
         pulses: The robot's RC pulse map.
 
     Raises:
-        ConfigError: For a non-positive radius, age or hold time, or a negative margin.
+        ConfigError: For a non-positive radius, age or hold time, a negative margin, or a road
+            fraction outside [0, 1].
     """
 
     def __init__(
@@ -81,11 +87,14 @@ class FollowSidewalk(NavBehaviour):
         name: str = "FollowSidewalk",
         agent: DQNAgent | None = None,
         segmenter: Segmenter | None = None,
+        dqn_path: Path | None = None,
+        segmenter_path: Path | None = None,
         arrival_radius_m: float = 20.0,
         max_fix_age_s: float = 3.0,
         max_frame_age_s: float = 2.0,
         hold_s: float = 1.0,
         margin: float = 1.0,
+        min_road_fraction: float = 0.05,
         learn: bool = False,
         throttle: Literal["slow", "fast"] = "slow",
         pulses: PulseMap | None = None,
@@ -101,7 +110,12 @@ class FollowSidewalk(NavBehaviour):
                 raise ConfigError(f"Expected `{field}` > 0, actually: {value}")
         if margin < 0.0:
             raise ConfigError(f"Expected `margin` >= 0, actually: {margin}")
+        if not 0.0 <= min_road_fraction <= 1.0:
+            raise ConfigError(f"Expected `min_road_fraction` in [0, 1], actually: {min_road_fraction}")
+        self.min_road_fraction = min_road_fraction
         self.agent, self.segmenter = agent, segmenter
+        self.dqn_path = dqn_path or shipped_model("dqn.pt")
+        self.segmenter_path = segmenter_path or shipped_model("segmenter.pt")
         self.arrival_radius_m, self.max_fix_age_s = arrival_radius_m, max_fix_age_s
         self.max_frame_age_s, self.hold_s, self.margin, self.learn = max_frame_age_s, hold_s, margin, learn
         self.pulses = pulses or PulseMap()
@@ -111,18 +125,23 @@ class FollowSidewalk(NavBehaviour):
         self.tracker = TargetTracker()
         self.action: int | None = None
         self._hold_until_s = -np.inf
+        self._no_road_until_s = -np.inf
         self._stack: MaskStack | None = None
         self._last_obs: FloatArray | None = None
         self.reads(keys.CAMERA, keys.GPS, keys.HEADING, keys.MISSION)
         self.writes(keys.MOTOR)
 
     def setup(self, **kwargs: Any) -> None:
-        """Take the clock; load the shipped DQN and segmenter where none were given."""
+        """Take the clock; load the DQN and segmenter checkpoints where no models were given.
+
+        Raises:
+            ConfigError: A checkpoint is missing, corrupted or does not match its network.
+        """
         super().setup(**kwargs)
         if self.agent is None:
-            self.agent = DQNAgent.load(shipped_model("dqn.pt"))
+            self.agent = DQNAgent.load(self.dqn_path)
         if self.segmenter is None:
-            self.segmenter = load_segmenter(shipped_model("segmenter.pt"))
+            self.segmenter = load_segmenter(self.segmenter_path)
         cfg = self.agent.config
         self._stack = MaskStack(cfg.stack, cfg.mask_width, cfg.mask_height)
 
@@ -138,6 +157,8 @@ class FollowSidewalk(NavBehaviour):
         mission: MissionState = self.board.get(keys.MISSION)
         target, frame = mission.target, self._fresh_frame()
         refusal = self._refusal(mission, frame)
+        if refusal is None and self.now() < self._no_road_until_s:
+            refusal = "no road in view"
         if refusal is not None or target is None or frame is None:
             self.feedback_message = refusal or "no target"
             return Status.FAILURE
@@ -153,7 +174,12 @@ class FollowSidewalk(NavBehaviour):
             return Status.SUCCESS
         turn = geo.signed_turn_deg(heading.true_deg, located.bearing_deg)
         if self.action is None or self.now() >= self._hold_until_s:
-            self.action, self._hold_until_s = self._decide(frame, turn), self.now() + self.hold_s
+            action = self._decide(frame, turn)
+            if action is None:
+                self._no_road_until_s = self.now() + self.hold_s
+                self.feedback_message = "no road in view"
+                return Status.FAILURE
+            self.action, self._hold_until_s = action, self.now() + self.hold_s
         self._command(self.throttle_us, self._agent().config.steering_us[self.action])
         self.feedback_message = (
             f"{target.name}: {located.distance_m:.1f} m, turn {turn:+.0f}°, action {self.action}"
@@ -187,8 +213,12 @@ class FollowSidewalk(NavBehaviour):
             return None
         return frame
 
-    def _decide(self, frame: CameraFrame, turn_deg: float) -> int:
-        """Segment, stack, learn from the last decision if asked, then choose the next action."""
+    def _decide(self, frame: CameraFrame, turn_deg: float) -> int | None:
+        """Segment, stack, learn from the last decision if asked, then choose the next action.
+
+        Returns:
+            The action, or None when too little of the mask is road for the policy to drive.
+        """
         agent, segmenter, stack = self._parts()
         obs = stack.push(segmenter(frame.image_rgb))
         if self.learn and self._last_obs is not None and self.action is not None:
@@ -196,6 +226,9 @@ class FollowSidewalk(NavBehaviour):
             reward = ONLINE_ON_ROAD_REWARD if on_road else ONLINE_OFF_ROAD_PENALTY
             agent.observe(self._last_obs, self.action, reward, obs, terminated=not on_road)
             self.emit("dqn_update", reward=reward, epsilon=agent.epsilon)
+        if float(np.mean(obs[-1])) < self.min_road_fraction:
+            self._last_obs = None
+            return None
         self._last_obs = obs
         if self.learn:
             agent.steps += 1

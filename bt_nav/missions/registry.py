@@ -14,11 +14,12 @@ from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from enum import StrEnum
 from functools import lru_cache
+from pathlib import Path
 from typing import Annotated, Any, Generic, Literal, TypeVar
 
 import py_trees
 from py_trees.common import OneShotPolicy, ParallelPolicy
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from bt_nav.behaviours import (
     AdvanceWaypoint,
@@ -43,6 +44,8 @@ SUBTREE = "subtree"
 """The reserved type name of an include; the loader handles it, the registry refuses it."""
 
 Behaviour = py_trees.behaviour.Behaviour
+PACKAGE_DIR = Path(__file__).resolve().parents[1]
+"""The installed ``bt_nav`` package folder: relative model paths are read from here."""
 _TYPE_NAME = re.compile(r"[a-z][a-z0-9_]*")
 _BLACKBOARD_KEY = r"^(/[A-Za-z_][A-Za-z0-9_]*)+$"
 
@@ -179,6 +182,44 @@ class GoToWaypointParams(Params):
     steering: SteeringLaw | None = Field(None, description="Steering law (bang-bang by default).")
 
 
+def package_path(path: str) -> Path:
+    """A path as written in a mission file: absolute as given, relative to the ``bt_nav`` package."""
+    given = Path(path)
+    return given if given.is_absolute() else PACKAGE_DIR / given
+
+
+class FollowSidewalkParams(Params):
+    """Parameters of `follow_sidewalk` (see `bt_nav.behaviours.follow_sidewalk.FollowSidewalk`)."""
+
+    arrival_radius_m: float = Field(20.0, gt=0.0, description="A fix this close counts as arrival, m.")
+    max_fix_age_s: PositiveSeconds = Field(3.0, description="Oldest GPS fix still trusted, s.")
+    max_frame_age_s: PositiveSeconds = Field(2.0, description="Oldest camera frame still used, s.")
+    hold_s: PositiveSeconds = Field(1.0, description="Clock seconds each chosen action is held, s.")
+    margin: float = Field(
+        1.0, ge=0.0, description="Actions this close to the best Q-value may break ties toward the waypoint."
+    )
+    min_road_fraction: float = Field(
+        0.05, ge=0.0, le=1.0, description="Share of the mask that must be road for the policy to drive."
+    )
+    learn: bool = Field(False, description="Learn online from the segmented mask under the robot.")
+    throttle: Literal["slow", "fast"] = Field("slow", description="Named throttle pulse to drive at.")
+    dqn_model: str | None = Field(
+        None, description="DQN checkpoint: absolute, or relative to the bt_nav package (null: models/dqn.pt)."
+    )
+    segmenter_model: str | None = Field(
+        None,
+        description="Segmenter checkpoint: absolute, or relative to the bt_nav package "
+        "(null: models/segmenter.pt).",
+    )
+
+    @field_validator("dqn_model", "segmenter_model")
+    @classmethod
+    def _model_exists(cls, path: str | None) -> str | None:
+        if path is not None and not package_path(path).is_file():
+            raise ValueError(f"no checkpoint file '{package_path(path)}'")
+        return path
+
+
 class ObstacleParams(Params):
     """Parameters of `obstacle_ahead`."""
 
@@ -274,6 +315,25 @@ def _build_go_to(p: GoToWaypointParams, name: str, _: Sequence[Behaviour], ctx: 
     )
 
 
+def _build_follow(p: FollowSidewalkParams, name: str, _: Sequence[Behaviour], ctx: BuildContext) -> Behaviour:
+    from bt_nav.behaviours.follow_sidewalk import FollowSidewalk  # torch loads only for missions using it
+
+    return FollowSidewalk(
+        name=name,
+        dqn_path=None if p.dqn_model is None else package_path(p.dqn_model),
+        segmenter_path=None if p.segmenter_model is None else package_path(p.segmenter_model),
+        arrival_radius_m=p.arrival_radius_m,
+        max_fix_age_s=p.max_fix_age_s,
+        max_frame_age_s=p.max_frame_age_s,
+        hold_s=p.hold_s,
+        margin=p.margin,
+        min_road_fraction=p.min_road_fraction,
+        learn=p.learn,
+        throttle=p.throttle,
+        pulses=ctx.pulses,
+    )
+
+
 def _build_parallel(p: ParallelParams, name: str, kids: Sequence[Behaviour], _: BuildContext) -> Behaviour:
     policy: ParallelPolicy.Base
     if p.policy == "success_on_one":
@@ -328,6 +388,9 @@ def _leaf_types() -> list[NodeType[Any]]:
     return [
         NodeType("go_to_waypoint", GoToWaypointParams, _build_go_to, NodeKind.LEAF, "GoToWaypoint",
                  "Drive to the current target by GPS bearing; SUCCESS on arrival."),
+        NodeType("follow_sidewalk", FollowSidewalkParams, _build_follow, NodeKind.LEAF, "FollowSidewalk",
+                 "Keep to the sidewalk with the camera, segmenter and DQN toward the target; "
+                 "FAILURE in shortcut mode."),
         _leaf("choose_shortcut", ChooseShortcut, "ChooseShortcut", "Skip to a random later waypoint."),
         _leaf("advance_waypoint", AdvanceWaypoint, "AdvanceWaypoint", "Record arrival, target the next."),
         _leaf("mission_complete", MissionComplete, "MissionComplete", "SUCCESS once the route is done."),

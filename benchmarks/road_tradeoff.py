@@ -1,0 +1,184 @@
+"""The paper's road-following trade-off in the simulator: road following vs shortcut runs in Aldrich Park.
+
+Runs ``trees/aldrich_road_following.yaml`` (FollowSidewalk with the shipped checkpoints, GPS-bearing
+shortcuts after skips) and ``trees/aldrich_high.yaml`` (GPS-bearing driving only) on the same seeds,
+and reports for each: missions that reached every waypoint (none skipped), the fraction of the
+distance driven on paved ground (ground truth), completion time and energy. Medians come with
+bootstrap 95 % confidence intervals, means with t intervals, and the road/shortcut ratios of the
+paired per-seed values with bootstrap intervals. The paper: road following took longer (6:40 vs
+6:01) and used less energy.
+
+Usage: ``python benchmarks/road_tradeoff.py [--seeds 20] [--first-seed 0] [--workers 1]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import statistics
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from scipy import stats
+
+from bt_nav.blackboard.events import Event
+from bt_nav.blackboard.mission import WaypointOutcome
+from bt_nav.missions.loader import load_mission
+from bt_nav.runner import StepRecord
+from bt_nav.settings import resolve_settings
+from bt_nav.trial import plan_trial, run_trial
+
+TREES = Path(__file__).resolve().parents[1] / "trees"
+MISSIONS = {"road": "aldrich_road_following.yaml", "shortcut": "aldrich_high.yaml"}
+BOOTSTRAP = 5000
+
+
+class _PavedDistance:
+    """Adds up ground-truth distance driven, and the part of it on paved ground (a `LoopObserver`)."""
+
+    def __init__(self) -> None:
+        self.total_m = 0.0
+        self.paved_m = 0.0
+        self._last: tuple[float, float] | None = None
+
+    def on_event(self, event: Event) -> None:
+        """Events are not needed."""
+
+    def on_step(self, step: StepRecord) -> None:
+        """Add the distance since the previous step, to paved ground when the robot is on it now."""
+        truth = step.snapshot.truth
+        if not truth:
+            return
+        here = (truth["east_m"], truth["north_m"])
+        if self._last is not None:
+            d = math.hypot(here[0] - self._last[0], here[1] - self._last[1])
+            self.total_m += d
+            self.paved_m += d * truth["on_sidewalk"]
+        self._last = here
+
+
+@dataclass(frozen=True)
+class Run:
+    """One mission on one seed."""
+
+    seed: int
+    complete: bool
+    all_reached: bool
+    skipped: int
+    time_s: float
+    energy_kj: float
+    distance_m: float
+    paved_fraction: float
+    wall_s: float
+
+
+def run_one(kind: str, seed: int, time_limit_s: float) -> Run:
+    """Run one mission (``road`` or ``shortcut``) on one seed."""
+    torch.set_num_threads(1)
+    start = time.perf_counter()
+    plan = plan_trial(
+        load_mission(TREES / MISSIONS[kind]), resolve_settings(seed=seed, time_limit_s=time_limit_s)
+    )
+    paved = _PavedDistance()
+    result = run_trial(plan, observers=(paved,))
+    outcomes = [r.outcome for r in result.records]
+    return Run(
+        seed=seed,
+        complete=result.complete,
+        all_reached=all(o == WaypointOutcome.REACHED for o in outcomes),
+        skipped=sum(o == WaypointOutcome.SKIPPED for o in outcomes),
+        time_s=result.elapsed_s,
+        energy_kj=sum(r.energy_j for r in result.records) / 1e3,
+        distance_m=paved.total_m,
+        paved_fraction=paved.paved_m / paved.total_m if paved.total_m > 0 else 0.0,
+        wall_s=time.perf_counter() - start,
+    )
+
+
+def median_ci(values: np.ndarray, rng: np.random.Generator) -> tuple[float, float, float]:
+    """Median with a percentile-bootstrap 95 % interval."""
+    boots = np.median(rng.choice(values, (BOOTSTRAP, len(values))), axis=1)
+    return float(np.median(values)), float(np.quantile(boots, 0.025)), float(np.quantile(boots, 0.975))
+
+
+def mean_ci(values: np.ndarray) -> tuple[float, float, float]:
+    """Mean with a t 95 % interval."""
+    mean = float(np.mean(values))
+    if len(values) < 2:
+        return mean, mean, mean
+    half = float(stats.t.ppf(0.975, len(values) - 1) * stats.sem(values))
+    return mean, mean - half, mean + half
+
+
+def ratio_ci(road: np.ndarray, shortcut: np.ndarray, rng: np.random.Generator) -> tuple[float, float, float]:
+    """Ratio of means of paired per-seed values, with a paired bootstrap 95 % interval."""
+    idx = rng.integers(0, len(road), (BOOTSTRAP, len(road)))
+    boots = road[idx].mean(axis=1) / shortcut[idx].mean(axis=1)
+    ratio = float(road.mean() / shortcut.mean())
+    return ratio, float(np.quantile(boots, 0.025)), float(np.quantile(boots, 0.975))
+
+
+def _fmt(triple: tuple[float, float, float], digits: int = 1) -> str:
+    value, lo, hi = triple
+    return f"{value:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
+
+
+def report(runs: dict[str, list[Run]]) -> None:
+    """Print per-mission figures and the paired road/shortcut ratios."""
+    rng = np.random.default_rng(0)
+    for kind, rows in runs.items():
+        n = len(rows)
+        print(f"\n{kind} ({MISSIONS[kind]}), n = {n} seeds")
+        print(
+            f"  complete {sum(r.complete for r in rows)}/{n}; every waypoint reached (none skipped) "
+            f"{sum(r.all_reached for r in rows)}/{n}; "
+            f"skips per run {statistics.mean(r.skipped for r in rows):.2f}"
+        )
+        for label, values, digits in (
+            ("on-sidewalk fraction", [r.paved_fraction for r in rows], 3),
+            ("completion time, s", [r.time_s for r in rows], 1),
+            ("energy, kJ", [r.energy_kj for r in rows], 2),
+            ("distance, m", [r.distance_m for r in rows], 1),
+        ):
+            array = np.asarray(values, dtype=float)
+            print(
+                f"  {label:22s} median {_fmt(median_ci(array, rng), digits)}   "
+                f"mean {_fmt(mean_ci(array), digits)}"
+            )
+        print(f"  wall seconds per run: median {statistics.median(r.wall_s for r in rows):.1f}")
+    road, short = runs["road"], runs["shortcut"]
+    both = [(a, b) for a, b in zip(road, short, strict=True) if a.complete and b.complete]
+    print(
+        f"\nroad / shortcut, paired over the {len(both)} seeds where both completed (ratio of means, 95 % CI)"
+    )
+    for label, attr in (("time", "time_s"), ("energy", "energy_kj"), ("distance", "distance_m")):
+        a = np.array([getattr(x, attr) for x, _ in both], dtype=float)
+        b = np.array([getattr(y, attr) for _, y in both], dtype=float)
+        if len(both):
+            print(f"  {label:9s} {_fmt(ratio_ci(a, b, rng), 3)}")
+    print("paper: time 6:40 / 6:01 = 1.108; energy lower with road following")
+
+
+def main() -> None:
+    """Run both missions over the seeds and print the comparison."""
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--seeds", type=int, default=20, help="Seeds per mission.")
+    parser.add_argument("--first-seed", type=int, default=0, help="First seed.")
+    parser.add_argument("--time-limit-s", type=float, default=1800.0, help="Clock limit per mission, s.")
+    parser.add_argument("--workers", type=int, default=1, help="Processes.")
+    args = parser.parse_args()
+    seeds = list(range(args.first_seed, args.first_seed + args.seeds))
+    runs: dict[str, list[Run]] = {}
+    with ProcessPoolExecutor(args.workers) as pool:
+        for kind in MISSIONS:
+            jobs = [pool.submit(run_one, kind, seed, args.time_limit_s) for seed in seeds]
+            runs[kind] = [job.result() for job in jobs]
+    report(runs)
+
+
+if __name__ == "__main__":
+    main()

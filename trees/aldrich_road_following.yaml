@@ -1,0 +1,54 @@
+# yaml-language-server: $schema=../docs/mission.schema.json
+# Aldrich Park loop with road following (DESIGN.md §8), high serotonin as in the paper's Aldrich runs.
+# Route: 'aldrich_road_following' of world 'aldrich' (bt_nav/worlds/waypoints.csv, copied from reference/waypoints.csv).
+# The drive slot tries FollowSidewalk (camera + segmenter + DQN, still heading for the waypoint) first; in
+# shortcut mode it fails and GoToWaypoint drives the direct GPS bearing until the next arrival.
+mission:
+  name: aldrich_road_following
+  description: "Aldrich Park loop, road following on the sidewalks with GPS-bearing shortcuts, high serotonin."
+world: aldrich
+route:
+  world_route: aldrich_road_following
+patience:
+  serotonin: high
+control:
+  rate_hz: 10.0
+  time_limit_s: 1800.0
+tree:
+  type: selector
+  name: Mission
+  memory: false
+  children:
+    - type: subtree
+      file: subtrees/reflex.yaml
+    - type: sequence
+      name: Finish
+      memory: false
+      children:
+        - type: mission_complete
+        - type: stop
+    - type: selector
+      name: Navigate
+      memory: false
+      children:
+        - type: sequence
+          name: ReachTarget
+          memory: false
+          children:
+            - type: patience_timeout
+              child:
+                type: selector
+                name: Drive
+                memory: false
+                children:
+                  - type: follow_sidewalk
+                    arrival_radius_m: 20.0
+                    hold_s: 1.0          # each DQN action is held 1 s, as in the lab's app
+                    margin: 1.0          # Q-value margin of the tie-break toward the waypoint
+                    max_frame_age_s: 2.0
+                    learn: false         # true: keep learning online during the mission (the paper's way)
+                    throttle: slow
+                  - type: go_to_waypoint
+                    arrival_radius_m: 20.0
+            - type: advance_waypoint
+        - type: choose_shortcut
