@@ -44,7 +44,7 @@ def test_bang_bang_law_with_10_degree_dead_band(heading_deg: float, steering_us:
     harness.gps(*offset(*ORIGIN, 180.0, 50.0)).heading(heading_deg % 360.0)  # target due north
     assert harness.tick() == Status.RUNNING
     assert harness.command.steering_us == steering_us
-    assert harness.command.throttle_us == 1600
+    assert harness.command.throttle_us == 1700
 
 
 def test_turns_the_short_way_across_north() -> None:
@@ -72,14 +72,14 @@ def test_stops_when_the_fix_goes_stale_and_resumes_on_a_fresh_one() -> None:
     harness = _harness(max_fix_age_s=2.0)
     harness.gps(*offset(*ORIGIN, 180.0, 50.0)).heading(0.0)
     harness.tick()
-    assert harness.command.throttle_us == 1600
+    assert harness.command.throttle_us == 1700
     for _ in range(25):  # 2.5 s without a new fix
         assert harness.tick() == Status.RUNNING
     assert harness.command.is_neutral
     assert "no fresh GPS fix" in harness.root.feedback_message
     harness.gps(*offset(*ORIGIN, 180.0, 49.0))
     harness.tick()
-    assert harness.command.throttle_us == 1600
+    assert harness.command.throttle_us == 1700
 
 
 def test_stops_before_the_first_fix() -> None:

@@ -37,5 +37,6 @@ tree:
               child:
                 type: go_to_waypoint
                 arrival_radius_m: 20.0
+                throttle: fast   # 1700 µs, as the lab's app drove (UCI-ABR/ABR_Saliency Main_activity)
             - type: advance_waypoint
         - type: choose_shortcut

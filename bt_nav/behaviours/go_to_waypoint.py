@@ -28,7 +28,8 @@ class GoToWaypoint(NavBehaviour):
         name: Node name.
         arrival_radius_m: A fix this close to the target (geodesic) counts as arrival.
         max_fix_age_s: Oldest GPS fix (clock seconds) still trusted for steering.
-        throttle: Which named throttle pulse to drive at (`slow` or `fast`).
+        throttle: Which named throttle pulse to drive at (`slow` or `fast`); `fast` is what the lab's
+            patience app drove at (UCI-ABR/ABR_Saliency, `Main_activity.onCameraFrame`).
         steering: The steering law (bang-bang with a 10° dead band by default).
         pulses: The robot's RC pulse map.
     """
@@ -38,7 +39,7 @@ class GoToWaypoint(NavBehaviour):
         name: str = "GoToWaypoint",
         arrival_radius_m: float = 20.0,
         max_fix_age_s: float = 3.0,
-        throttle: Literal["slow", "fast"] = "slow",
+        throttle: Literal["slow", "fast"] = "fast",
         steering: BangBangSteering | ProportionalSteering | None = None,
         pulses: PulseMap | None = None,
     ) -> None:

@@ -178,7 +178,9 @@ class GoToWaypointParams(Params):
 
     arrival_radius_m: float = Field(20.0, gt=0.0, description="A fix this close counts as arrival, m.")
     max_fix_age_s: PositiveSeconds = Field(3.0, description="Oldest GPS fix still trusted, s.")
-    throttle: Literal["slow", "fast"] = Field("slow", description="Named throttle pulse to drive at.")
+    throttle: Literal["slow", "fast"] = Field(
+        "fast", description="Named throttle pulse to drive at (fast: as the lab's patience app)."
+    )
     steering: SteeringLaw | None = Field(None, description="Steering law (bang-bang by default).")
 
 
