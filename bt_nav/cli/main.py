@@ -9,7 +9,8 @@ import typer
 
 from bt_nav import __version__
 from bt_nav.cli import doctor, experiment, run, train, tree, view_commands
-from bt_nav.errors import BtNavError, FileLoadError
+from bt_nav.cli.errors import report_error
+from bt_nav.errors import BtNavError
 
 app = typer.Typer(
     name="bt-nav",
@@ -38,15 +39,6 @@ def _root(
 
 for command_group in (run, tree, view_commands, experiment, train, doctor):
     command_group.register(app)
-
-
-def report_error(error: BtNavError) -> None:
-    """Print a bt_nav error as one line per problem on stderr."""
-    if isinstance(error, FileLoadError):
-        for problem in error.problems:
-            print(str(problem), file=sys.stderr)
-    else:
-        print(f"error: {error}", file=sys.stderr)
 
 
 def main() -> None:

@@ -6,14 +6,14 @@ Problems print one per line on stderr, compiler-style (`file:line:column: messag
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 from typing import Annotated
 
 import py_trees
 import typer
 
-from bt_nav.errors import BtNavError, FileLoadError
+from bt_nav.cli.errors import report_error
+from bt_nav.errors import BtNavError
 from bt_nav.missions import NodeSpec, default_registry, dump_tree, load_tree, mission_json_schema
 
 EXIT_INVALID = 2
@@ -34,19 +34,11 @@ def register(app: typer.Typer) -> None:
     app.add_typer(tree_app)
 
 
-def _print_error(error: BtNavError) -> None:
-    if isinstance(error, FileLoadError):
-        for problem in error.problems:
-            print(str(problem), file=sys.stderr)
-    else:
-        print(f"error: {error}", file=sys.stderr)
-
-
 def _load_or_exit(path: Path, root: Path | None) -> NodeSpec:
     try:
         return load_tree(path, root)
     except BtNavError as error:
-        _print_error(error)
+        report_error(error)
         raise typer.Exit(code=EXIT_INVALID) from None
 
 
@@ -60,7 +52,7 @@ def validate(
         try:
             load_tree(path, root)
         except BtNavError as error:
-            _print_error(error)
+            report_error(error)
             invalid = True
         else:
             typer.echo(f"{path}: ok")
