@@ -24,14 +24,13 @@ import numpy as np
 import py_trees
 from py_trees.common import Status
 
-from bt_nav import geo
 from bt_nav.behaviours.base import NavBehaviour
 from bt_nav.behaviours.go_to_waypoint import GoToWaypoint
-from bt_nav.behaviours.navigation import TargetTracker
+from bt_nav.behaviours.navigation import TargetTracker, approach_target
 from bt_nav.blackboard import keys
 from bt_nav.blackboard.command import MotorCommand, PulseMap
 from bt_nav.blackboard.mission import MissionState
-from bt_nav.blackboard.sensors import CameraFrame, GpsFix, Heading
+from bt_nav.blackboard.sensors import CameraFrame
 from bt_nav.errors import ConfigError
 from bt_nav.patience import PatienceModel
 from bt_nav.policies.dqn import DQNAgent, FloatArray, MaskStack, choose_toward, footprint_on_road
@@ -155,24 +154,17 @@ class FollowSidewalk(NavBehaviour):
     def update(self) -> Status:
         """Fail over to the shortcut, arrive, wait for sensors, or drive with the held action."""
         mission: MissionState = self.board.get(keys.MISSION)
-        target, frame = mission.target, self._fresh_frame()
+        frame = self._fresh_frame()
         refusal = self._refusal(mission, frame)
         if refusal is None and self.now() < self._no_road_until_s:
             refusal = "no road in view"
-        if refusal is not None or target is None or frame is None:
-            self.feedback_message = refusal or "no target"
+        if refusal is not None or frame is None:
+            self.feedback_message = refusal or "no camera frame"
             return Status.FAILURE
-        fix: GpsFix | None = self.board.get(keys.GPS)
-        heading: Heading | None = self.board.get(keys.HEADING)
-        if fix is None or heading is None or self.now() - fix.time_s > self.max_fix_age_s:
-            self._command(self.pulses.throttle_stop_us, self.pulses.steer_none_us)
-            self.feedback_message = f"stopped: no fresh GPS fix for {target.name}"
-            return Status.RUNNING
-        located = self.tracker.locate(fix, target)
-        if located.distance_m < self.arrival_radius_m:
-            self.feedback_message = f"arrived at {target.name} ({located.distance_m:.1f} m)"
-            return Status.SUCCESS
-        turn = geo.signed_turn_deg(heading.true_deg, located.bearing_deg)
+        leg = approach_target(self, self.tracker, self.arrival_radius_m, self.max_fix_age_s, self.pulses)
+        if isinstance(leg, Status):
+            return leg
+        turn = leg.turn_deg
         if self.action is None or self.now() >= self._hold_until_s:
             action = self._decide(frame, turn)
             if action is None:
@@ -182,7 +174,7 @@ class FollowSidewalk(NavBehaviour):
             self.action, self._hold_until_s = action, self.now() + self.hold_s
         self._command(self.throttle_us, self._agent().config.steering_us[self.action])
         self.feedback_message = (
-            f"{target.name}: {located.distance_m:.1f} m, turn {turn:+.0f}°, action {self.action}"
+            f"{leg.target.name}: {leg.located.distance_m:.1f} m, turn {turn:+.0f}°, action {self.action}"
         )
         return Status.RUNNING
 

@@ -6,13 +6,10 @@ from typing import Literal
 
 from py_trees.common import Status
 
-from bt_nav import geo
 from bt_nav.behaviours.base import NavBehaviour
-from bt_nav.behaviours.navigation import TargetTracker
+from bt_nav.behaviours.navigation import TargetTracker, approach_target
 from bt_nav.blackboard import keys
 from bt_nav.blackboard.command import MotorCommand, PulseMap
-from bt_nav.blackboard.mission import MissionState
-from bt_nav.blackboard.sensors import GpsFix, Heading
 from bt_nav.errors import ConfigError
 from bt_nav.policies.steering import BangBangSteering, ProportionalSteering
 
@@ -61,24 +58,13 @@ class GoToWaypoint(NavBehaviour):
 
     def update(self) -> Status:
         """Arrive, steer, or wait for a fresh fix."""
-        mission: MissionState = self.board.get(keys.MISSION)
-        target = mission.target
-        if target is None:
-            self.feedback_message = "no target: mission complete"
-            return Status.FAILURE
-        fix: GpsFix | None = self.board.get(keys.GPS)
-        heading: Heading | None = self.board.get(keys.HEADING)
-        if fix is None or heading is None or self.now() - fix.time_s > self.max_fix_age_s:
-            self._command(self.pulses.throttle_stop_us, self.pulses.steer_none_us)
-            self.feedback_message = f"stopped: no fresh GPS fix for {target.name}"
-            return Status.RUNNING
-        located = self.tracker.locate(fix, target)
-        if located.distance_m < self.arrival_radius_m:
-            self.feedback_message = f"arrived at {target.name} ({located.distance_m:.1f} m)"
-            return Status.SUCCESS
-        turn = geo.signed_turn_deg(heading.true_deg, located.bearing_deg)
-        self._command(self.throttle_us, self.steering.steering_us(turn, self.pulses))
-        self.feedback_message = f"{target.name}: {located.distance_m:.1f} m, turn {turn:+.0f}°"
+        leg = approach_target(self, self.tracker, self.arrival_radius_m, self.max_fix_age_s, self.pulses)
+        if isinstance(leg, Status):
+            return leg
+        self._command(self.throttle_us, self.steering.steering_us(leg.turn_deg, self.pulses))
+        self.feedback_message = (
+            f"{leg.target.name}: {leg.located.distance_m:.1f} m, turn {leg.turn_deg:+.0f}°"
+        )
         return Status.RUNNING
 
     def _command(self, throttle_us: int, steering_us: int) -> None:

@@ -1,12 +1,17 @@
-"""Shared navigation sums for behaviours that drive to the current target: distance and heading error."""
+"""What behaviours that drive to the current target share: distance, bearing, the arrival rule."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+from py_trees.common import Status
+
 from bt_nav import geo
-from bt_nav.blackboard.mission import Waypoint
-from bt_nav.blackboard.sensors import GpsFix
+from bt_nav.behaviours.base import NavBehaviour
+from bt_nav.blackboard import keys
+from bt_nav.blackboard.command import MotorCommand, PulseMap
+from bt_nav.blackboard.mission import MissionState, Waypoint
+from bt_nav.blackboard.sensors import GpsFix, Heading
 
 
 @dataclass(frozen=True, slots=True)
@@ -42,3 +47,50 @@ class TargetTracker:
             )
             self._key, self._value = key, TargetFix(distance, bearing)
         return self._value
+
+
+@dataclass(frozen=True, slots=True)
+class Approach:
+    """Where to steer this tick: the target, where it lies, and the signed turn toward it.
+
+    Args:
+        target: The current target waypoint.
+        located: Distance and bearing from the latest fix.
+        turn_deg: Shortest turn from the true heading to the bearing, positive to the right.
+    """
+
+    target: Waypoint
+    located: TargetFix
+    turn_deg: float
+
+
+def approach_target(
+    behaviour: NavBehaviour,
+    tracker: TargetTracker,
+    arrival_radius_m: float,
+    max_fix_age_s: float,
+    pulses: PulseMap,
+) -> Status | Approach:
+    """The start every drive-to-target tick shares: a status to return now, or where to steer.
+
+    FAILURE with no target left; RUNNING with the motors stopped while there is no fix younger than
+    `max_fix_age_s` or no heading; SUCCESS on the first fix inside `arrival_radius_m`. The behaviour
+    must declare read access to the GPS, heading and mission keys and write access to the motor key.
+    """
+    mission: MissionState = behaviour.board.get(keys.MISSION)
+    target = mission.target
+    if target is None:
+        behaviour.feedback_message = "no target: mission complete"
+        return Status.FAILURE
+    fix: GpsFix | None = behaviour.board.get(keys.GPS)
+    heading: Heading | None = behaviour.board.get(keys.HEADING)
+    if fix is None or heading is None or behaviour.now() - fix.time_s > max_fix_age_s:
+        stop = MotorCommand(pulses.throttle_stop_us, pulses.steer_none_us, behaviour.name)
+        behaviour.board.set(keys.MOTOR, stop)
+        behaviour.feedback_message = f"stopped: no fresh GPS fix for {target.name}"
+        return Status.RUNNING
+    located = tracker.locate(fix, target)
+    if located.distance_m < arrival_radius_m:
+        behaviour.feedback_message = f"arrived at {target.name} ({located.distance_m:.1f} m)"
+        return Status.SUCCESS
+    return Approach(target, located, geo.signed_turn_deg(heading.true_deg, located.bearing_deg))
