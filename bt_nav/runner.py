@@ -133,7 +133,7 @@ class ControlLoop:
             self.driver.setup()
             self._emit(start_s, "mission_start", waypoints=len(self.route), seed=self.streams.seed)
             reason = self._loop(mission, start_s)
-        except KeyboardInterrupt:
+        except (KeyboardInterrupt, SystemExit):
             self._emit(self.clock.now(), "mission_end", reason="interrupted")
             raise
         except BtNavError as error:

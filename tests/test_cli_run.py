@@ -78,7 +78,7 @@ def test_bad_options_exit_2_with_one_plain_line(tmp_path: Path) -> None:
     assert "`speed`" in done.stderr
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL])
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM, signal.SIGKILL])
 def test_a_run_killed_mid_mission_leaves_valid_logs(tmp_path: Path, sig: signal.Signals) -> None:
     out = tmp_path / "run"
     args = [*BT_NAV, "run", str(MISSION), "--speed", "20x", "--no-live", "--out", str(out)]
@@ -94,8 +94,8 @@ def test_a_run_killed_mid_mission_leaves_valid_logs(tmp_path: Path, sig: signal.
     assert records[0]["event"] == "trial" and any(r["event"] == "arrival" for r in records)
     assert len(gpxpy.parse((out / "track.gpx").read_text()).tracks[0].segments[0].points) > 5
     json.loads((out / "trial.geojson").read_text())
-    if sig == signal.SIGINT:
-        assert process.returncode == 130
+    if sig != signal.SIGKILL:  # a signal it can catch: motors stopped, the end logged
+        assert process.returncode == {signal.SIGINT: 130, signal.SIGTERM: 143}[sig]
         assert records[-1]["event"] == "mission_end" and records[-1]["reason"] == "interrupted"
 
 

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import signal
 import sys
+import types
 from typing import Annotated
 
 import typer
@@ -41,8 +43,14 @@ for command_group in (run, tree, view_commands, experiment, train, doctor):
     command_group.register(app)
 
 
+def _exit_on_sigterm(signum: int, frame: types.FrameType | None) -> None:
+    """SIGTERM unwinds like Ctrl-C, so every `finally` runs: the motors stop and the logs close."""
+    raise SystemExit(128 + signum)
+
+
 def main() -> None:
     """Run the CLI; a bt_nav error prints plainly and exits 2, never with a traceback."""
+    signal.signal(signal.SIGTERM, _exit_on_sigterm)
     try:
         app()
     except BtNavError as error:

@@ -223,11 +223,14 @@ def _run_here(specs: Sequence[TrialSpec], advance: ProgressHook) -> list[TrialOu
 def _run_pool(specs: Sequence[TrialSpec], workers: int, advance: ProgressHook) -> list[TrialOutcome]:
     context = multiprocessing.get_context("spawn")
     results: list[TrialOutcome | None] = [None] * len(specs)
-    with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=context)
+    try:
         futures: dict[Future[TrialOutcome], int] = {pool.submit(run_one, s): i for i, s in enumerate(specs)}
         for future in as_completed(futures):
             results[futures[future]] = future.result()
             advance(1)
+    finally:  # on Ctrl-C, SIGTERM or a failed trial, drop the queued trials instead of running them all
+        pool.shutdown(wait=True, cancel_futures=True)
     return [r for r in results if r is not None]
 
 
