@@ -47,6 +47,10 @@ class FileLoadError(BtNavError):
         self.problems = tuple(problems)
         super().__init__("\n".join(str(p) for p in self.problems))
 
+    def __reduce__(self) -> tuple[type[FileLoadError], tuple[tuple[LocatedProblem, ...]]]:
+        """Pickle by problems, so the error crosses process boundaries (experiment workers) intact."""
+        return type(self), (self.problems,)
+
 
 class TreeLoadError(FileLoadError):
     """A mission/tree file is malformed or invalid."""
@@ -69,4 +73,9 @@ class BehaviourError(BtNavError):
 
     def __init__(self, behaviour_name: str, cause: BaseException) -> None:
         self.behaviour_name = behaviour_name
+        self.cause = cause
         super().__init__(f"behaviour '{behaviour_name}' raised {type(cause).__name__}: {cause}")
+
+    def __reduce__(self) -> tuple[type[BehaviourError], tuple[str, BaseException]]:
+        """Pickle by name and cause, so the error crosses process boundaries intact."""
+        return type(self), (self.behaviour_name, self.cause)

@@ -172,3 +172,21 @@ def test_gps_scale_override_runs_a_trial() -> None:
     spec = expand([SMALL], 1, TREES, Overrides(time_limit_s=10.0, gps_scale=0.5))[0]
     (outcome,) = run_trials([spec], workers=1, progress=False)
     assert outcome.reason == "time_limit" and len(outcome.rows) == 10
+
+
+def test_a_failing_trial_in_a_worker_is_a_plain_bt_nav_error(tmp_path: Path) -> None:
+    import dataclasses
+    from concurrent.futures import Future
+
+    from bt_nav.errors import BtNavError
+    from bt_nav.experiments.runner import _outcome
+
+    broken = dataclasses.replace(_specs()[0], mission_path=tmp_path / "missing.yaml")
+    with pytest.raises(BtNavError, match=r"missing\.yaml"):
+        run_trials([broken, *_specs()[:1]], workers=2, progress=False)
+    crashed: Future[object] = Future()
+    crashed.set_exception(ZeroDivisionError("boom"))
+    with pytest.raises(
+        BtNavError, match=r"encinitas_low repetition 0 trial 0 failed: ZeroDivisionError: boom"
+    ):
+        _outcome(crashed, _specs()[0])  # type: ignore[arg-type]

@@ -37,7 +37,7 @@ from bt_nav.blackboard import keys
 from bt_nav.blackboard.events import Event
 from bt_nav.blackboard.mission import WaypointOutcome
 from bt_nav.clock import SimClock
-from bt_nav.errors import ConfigError
+from bt_nav.errors import BtNavError, ConfigError
 from bt_nav.experiments.protocol import TrialSpec
 from bt_nav.experiments.results import MapMark, TrialOutcome, WaypointRow
 from bt_nav.experiments.variants import ScaledGpsWorld, resample_route, with_arrival_radius
@@ -227,11 +227,22 @@ def _run_pool(specs: Sequence[TrialSpec], workers: int, advance: ProgressHook) -
     try:
         futures: dict[Future[TrialOutcome], int] = {pool.submit(run_one, s): i for i, s in enumerate(specs)}
         for future in as_completed(futures):
-            results[futures[future]] = future.result()
+            results[futures[future]] = _outcome(future, specs[futures[future]])
             advance(1)
     finally:  # on Ctrl-C, SIGTERM or a failed trial, drop the queued trials instead of running them all
         pool.shutdown(wait=True, cancel_futures=True)
     return [r for r in results if r is not None]
+
+
+def _outcome(future: Future[TrialOutcome], spec: TrialSpec) -> TrialOutcome:
+    """A worker's result; a failure in a trial becomes a `BtNavError` naming the trial."""
+    try:
+        return future.result()
+    except BtNavError:
+        raise
+    except Exception as error:
+        trial = f"{spec.condition} repetition {spec.repetition} trial {spec.trial}"
+        raise BtNavError(f"{trial} failed: {type(error).__name__}: {error}") from error
 
 
 def _import_ray() -> Any:
