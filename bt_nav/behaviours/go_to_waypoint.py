@@ -53,6 +53,7 @@ class GoToWaypoint(NavBehaviour):
         )
         self.steering = steering or BangBangSteering()
         self.tracker = TargetTracker()
+        self._last_command: MotorCommand | None = None
         self.reads(keys.GPS, keys.HEADING, keys.MISSION)
         self.writes(keys.MOTOR)
 
@@ -68,4 +69,8 @@ class GoToWaypoint(NavBehaviour):
         return Status.RUNNING
 
     def _command(self, throttle_us: int, steering_us: int) -> None:
-        self.board.set(keys.MOTOR, MotorCommand(throttle_us, steering_us, self.name))
+        """Write the command, reusing the last one when the pulses have not changed (most ticks)."""
+        last = self._last_command
+        if last is None or (last.throttle_us, last.steering_us) != (throttle_us, steering_us):
+            self._last_command = last = MotorCommand(throttle_us, steering_us, self.name)
+        self.board.set(keys.MOTOR, last)

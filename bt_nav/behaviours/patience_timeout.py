@@ -79,6 +79,8 @@ class PatienceTimeout(py_trees.decorators.Decorator):
 
     def _log_draws(self, already_logged: int, mission: MissionState) -> None:
         assert self.decision is not None and self.clock is not None
+        if len(self.decision.draws) == already_logged:  # most ticks fall between decision instants
+            return
         log: EventLog = self.board.get(keys.EVENTS)
         target = mission.target_index
         for draw in self.decision.draws[already_logged:]:
