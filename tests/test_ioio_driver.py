@@ -10,7 +10,7 @@ import datetime as dt
 import logging
 import os
 import threading
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 
 import pytest
 import serial
@@ -27,21 +27,11 @@ from bt_nav.drivers.robot import RobotDriver
 from bt_nav.errors import DriverError, DriverTimeout
 from bt_nav.testing.fake_ioio import FakeIoioBoard
 from bt_nav.testing.fake_phone import FakeBridgePhone
+from bt_nav.testing.polling import wait_for
 
 REAL_PORT = os.environ.get("BT_NAV_TEST_PORT")
 needs_fake = pytest.mark.skipif(REAL_PORT is not None, reason="needs the fake board's internals")
 _clock = WallClock()
-
-
-def wait_for(predicate: Callable[[], object], timeout_s: float = 2.0) -> bool:
-    """Poll `predicate` until it is truthy or `timeout_s` passes; True if it became truthy."""
-    deadline = _clock.now() + timeout_s
-    pause = threading.Event()
-    while _clock.now() < deadline:
-        if predicate():
-            return True
-        pause.wait(0.005)
-    return bool(predicate())
 
 
 @pytest.fixture

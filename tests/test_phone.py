@@ -4,29 +4,18 @@ from __future__ import annotations
 
 import logging
 import struct
-import threading
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 
 import numpy as np
 import pytest
 
-from bt_nav.clock import SimClock, WallClock
+from bt_nav.clock import SimClock
 from bt_nav.drivers import phone
 from bt_nav.errors import DriverError, DriverTimeout
 from bt_nav.testing.fake_phone import FakeBridgePhone, FakeLabPhone, encode_argb
+from bt_nav.testing.polling import wait_for
 
 TOKEN = "s3cret-token"
-_clock = WallClock()
-
-
-def wait_for(predicate: Callable[[], object], timeout_s: float = 2.0) -> bool:
-    deadline = _clock.now() + timeout_s
-    pause = threading.Event()
-    while _clock.now() < deadline:
-        if predicate():
-            return True
-        pause.wait(0.005)
-    return bool(predicate())
 
 
 # --- the lab's app ---------------------------------------------------------------------------
