@@ -127,6 +127,20 @@ class PatienceModel(BaseModel):
         """S(t) = p(wait|t), the chance the robot is still waiting at time t; S(0) = 1."""
         return np.exp(self.log_survival(t_s))
 
+    def quit_time_pmf(self, horizon_s: int) -> tuple[npt.NDArray[np.int64], FloatArray]:
+        """Chance of quitting at each whole second k = 1..horizon_s on a waypoint never reached.
+
+        With a fresh u at every instant and a quit when u > S(k) (`paper` mode, 1 s draws),
+        P(quit at k) = prod_{j<k} S(j) * (1 - S(k)).
+
+        Returns:
+            The instants k (s) and their probabilities.
+        """
+        k = np.arange(1, horizon_s + 1)
+        survival = self.survival(k)
+        log_kept = np.concatenate(([0.0], np.cumsum(np.log(survival[:-1]))))
+        return k, np.exp(log_kept) * (1.0 - survival)
+
     def decision(self, rng: np.random.Generator) -> PatienceDecision:
         """A fresh quit/keep-waiting decision process for one target, drawing from `rng`."""
         return PatienceDecision(self, rng)

@@ -30,27 +30,6 @@ _SEROTONIN_LEVELS = (("low", "#d73027"), ("high", "#4575b4"))
 _MARK_KINDS = ("arrival", "skip")
 
 
-def quit_time_pmf(
-    model: PatienceModel, t_max_s: int
-) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.float64]]:
-    """Exact chance of quitting at each decision instant k = 1..t_max_s under the robot's rule.
-
-    With a fresh u at every instant and a quit when u > S(k), P(quit at k) = prod_{j<k} S(j) * (1 - S(k)).
-    (Uses whole-second instants, the default `decision_interval_s` of 1 s.)
-
-    Args:
-        model: The patience parameters.
-        t_max_s: Last instant, seconds.
-
-    Returns:
-        The instants and their probabilities.
-    """
-    k = np.arange(1, t_max_s + 1)
-    survival = model.survival(k)
-    log_kept = np.concatenate(([0.0], np.cumsum(np.log(survival[:-1]))))
-    return k, np.exp(log_kept) * (1.0 - survival)
-
-
 def plot_wait(path: Path, t_max_s: int = 150) -> Path:
     """Draw p(wait|t) for low and high serotonin above their quit-time densities.
 
@@ -69,7 +48,7 @@ def plot_wait(path: Path, t_max_s: int = 150) -> Path:
         model = PatienceModel.for_serotonin(level)
         label = f"{level} 5-HT (p = {model.reward_prior:.2f})"
         top.plot(t, model.survival(t), color=colour, label=label)
-        k, pmf = quit_time_pmf(model, t_max_s)
+        k, pmf = model.quit_time_pmf(t_max_s)
         mean = float((k * pmf).sum())
         bottom.plot(k, pmf, color=colour, label=f"{level} 5-HT, mean {mean:.1f} s")
         bottom.axvline(mean, color=colour, linestyle=":", linewidth=1.0)

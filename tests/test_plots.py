@@ -13,7 +13,7 @@ from typer.testing import CliRunner
 
 from bt_nav.cli.view_commands import register
 from bt_nav.patience import PatienceModel
-from bt_nav.plots import load_trial, plot_trial, plot_wait, quit_time_pmf
+from bt_nav.plots import load_trial, plot_trial, plot_wait
 from bt_nav.sim.world import load_world
 from tests.test_replay import JsonlLog, _parked_run
 
@@ -29,7 +29,7 @@ def _png_size(path: Path) -> tuple[int, int]:
 
 @pytest.mark.parametrize(("level", "mean_s"), [("low", 71.1), ("high", 96.3)])
 def test_quit_time_density_is_exact_and_matches_the_design_means(level: str, mean_s: float) -> None:
-    k, pmf = quit_time_pmf(PatienceModel.for_serotonin(level), 400)
+    k, pmf = PatienceModel.for_serotonin(level).quit_time_pmf(400)
     assert pmf.sum() == pytest.approx(1.0, abs=1e-9)
     assert (k * pmf).sum() == pytest.approx(mean_s, abs=0.05)
 

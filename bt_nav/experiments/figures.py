@@ -6,7 +6,6 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
-import numpy.typing as npt
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
@@ -17,26 +16,9 @@ from bt_nav.patience import PatienceModel
 _HORIZON_S = 240
 
 
-def quit_time_density(
-    model: PatienceModel, horizon_s: int = _HORIZON_S
-) -> tuple[npt.NDArray[np.float64], ...]:
-    """p(quit at k) for k = 1..horizon in paper mode: prod_{j<k} S(j) * (1 - S(k)).
-
-    This is the quit-time distribution of a waypoint that is never reached, with one draw per second
-    that quits when u > S(k).
-
-    Returns:
-        The instants k (s) and the probability of quitting at each.
-    """
-    k = np.arange(1, horizon_s + 1, dtype=float)
-    survival = model.survival(k)
-    log_kept = np.concatenate(([0.0], np.cumsum(np.log(survival[:-1]))))
-    return k, np.exp(log_kept) * (1.0 - survival)
-
-
 def model_mean_quit_s(model: PatienceModel, horizon_s: int = 600) -> float:
     """Mean quit time of a never-reached waypoint under the model (paper mode)."""
-    k, p = quit_time_density(model, horizon_s)
+    k, p = model.quit_time_pmf(horizon_s)
     return float(np.sum(k * p) / np.sum(p))
 
 
@@ -59,7 +41,7 @@ def skip_time_histograms(
     for i, key in enumerate(keys):
         axes = figure.add_subplot(1, max(len(keys), 1), i + 1)
         times = np.asarray(summaries[key].skip_times_s)
-        k, p = quit_time_density(models[key])
+        k, p = models[key].quit_time_pmf(_HORIZON_S)
         if times.size:
             axes.hist(
                 times,

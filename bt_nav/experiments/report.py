@@ -18,7 +18,7 @@ from rich.table import Table
 
 from bt_nav.experiments.protocol import ALDRICH_HIGH, ALDRICH_ROAD, ENCINITAS_HIGH, ENCINITAS_LOW, Condition
 from bt_nav.experiments.stats import poisson_exact_ci
-from bt_nav.experiments.summary import ConditionSummary
+from bt_nav.experiments.summary import EARLIEST_QUIT_SHARE, ConditionSummary
 
 NOT_AVAILABLE = "not available"
 SKIP_TIME_TOLERANCE_S = 3.0
@@ -28,6 +28,9 @@ PAPER_SKIPS_PER_SET = {ENCINITAS_LOW.key: 9, ENCINITAS_HIGH.key: 2}
 PAPER_ALDRICH_COURSE_S = 6 * 60 + 1.0
 PAPER_ROAD_COURSE_S = 6 * 60 + 40.0
 ALDRICH_HARD_WAYPOINTS = (2, 3)
+PAPER_WAYPOINT_SPACING_M = (50.0, 60.0)
+"""The paper's waypoint spacing: "Waypoints were approximately 50-60 meters apart" (caption of its park
+figure; its Encinitas results repeat "The waypoints were roughly 50-60 meters apart")."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -209,6 +212,28 @@ def _count_finding(condition: Condition, summary: ConditionSummary) -> str:
     )
 
 
+def _leg_finding(condition: Condition, summary: ConditionSummary) -> str:
+    legs = summary.legs
+    paper = PAPER_SKIPS_PER_SET[condition.key]
+    fewer = "fewer" if summary.skips_per_set.mean.mean < paper else "more"
+    head = (
+        f"- {condition.title}: {fewer} skips than the paper's {paper} per {condition.trials_per_set} trials"
+    )
+    if not legs.times_s:
+        return f"{head}, and no trial finished a leg that patience governs, so leg times cannot say why."
+    spacing_low, spacing_high = PAPER_WAYPOINT_SPACING_M
+    shortest, median, longest = legs.length_range_m
+    return (
+        f"{head}. A skip needs a leg that outlasts the robot's patience: legs took a median "
+        f"{legs.median_s:.0f} s (90%: {legs.p90_s:.0f} s), and {legs.share_outlasting_earliest_quit:.1%} "
+        f"of the {len(legs.times_s)} legs outlasted the earliest {EARLIEST_QUIT_SHARE:.0%} of quit times "
+        f"({legs.earliest_quit_s:.0f} s). The route's legs to WP2-WP{len(legs.lengths_m) + 1} are "
+        f"{shortest:.0f}-{longest:.0f} m (median {median:.0f} m) against the paper's stated "
+        f"{spacing_low:.0f}-{spacing_high:.0f} m, and a leg ends at the first fix within "
+        f"{legs.arrival_radius_m:.0f} m of its waypoint (the arrival radius)."
+    )
+
+
 def _aldrich_finding(summary: ConditionSummary) -> str:
     share = summary.skip_share(ALDRICH_HARD_WAYPOINTS)
     shortcut = summary.sets_with_shortcut
@@ -230,7 +255,10 @@ def discussion(summaries: Mapping[str, ConditionSummary], model_means_s: Mapping
             )
     for condition in (ENCINITAS_LOW, ENCINITAS_HIGH):
         if condition.key in summaries:
-            lines.append(_count_finding(condition, summaries[condition.key]))
+            summary = summaries[condition.key]
+            lines.append(_count_finding(condition, summary))
+            if not summary.skips_per_set.mean.covers(PAPER_SKIPS_PER_SET[condition.key]):
+                lines.append(_leg_finding(condition, summary))
     if ALDRICH_HIGH.key in summaries:
         lines.append(_aldrich_finding(summaries[ALDRICH_HIGH.key]))
     if ALDRICH_ROAD.key not in summaries:
@@ -263,7 +291,7 @@ def write_markdown(
     header: str,
     figures: Sequence[Path] = (),
 ) -> Path:
-    """Write `report.md`: a header, the table, per-waypoint skip rates, findings, caveats and figures."""
+    """Write `report.md`: header, table, skip rates per waypoint, leg durations, findings, figures."""
     parts = [
         "# bt_nav vs the paper",
         "",
@@ -272,6 +300,8 @@ def write_markdown(
         markdown_table(rows),
         "",
         _waypoint_table(summaries),
+        "",
+        leg_table(summaries),
         "",
     ]
     parts.append(discussion(summaries, model_means_s))
@@ -295,4 +325,26 @@ def _waypoint_table(summaries: Mapping[str, ConditionSummary]) -> str:
         cells = [f"{rate:.2f}" for rate in summary.skip_rate_by_waypoint]
         cells += [""] * (width - len(cells))
         lines.append(f"| {key} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def leg_table(summaries: Mapping[str, ConditionSummary]) -> str:
+    """Leg times against the earliest quit, and the route's leg lengths, one row per condition."""
+    spacing_low, spacing_high = PAPER_WAYPOINT_SPACING_M
+    lines = [
+        "Leg durations: time on each waypoint that patience governs (WP2 to the last-but-one, not a "
+        f"shortcut target) over all trials, against the earliest quit (the model's {EARLIEST_QUIT_SHARE:.0%} "
+        f"quantile of quit times); the paper's waypoints were {spacing_low:.0f}-{spacing_high:.0f} m apart:",
+        "",
+        "| condition | legs | median (s) | 90% (s) | earliest quit (s) | legs longer | route legs (m), "
+        "min/median/max |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for key, summary in summaries.items():
+        legs = summary.legs
+        lengths = "/".join(f"{m:.0f}" for m in legs.length_range_m)
+        lines.append(
+            f"| {key} | {len(legs.times_s)} | {legs.median_s:.0f} | {legs.p90_s:.0f} | "
+            f"{legs.earliest_quit_s:.0f} | {legs.share_outlasting_earliest_quit:.1%} | {lengths} |"
+        )
     return "\n".join(lines)

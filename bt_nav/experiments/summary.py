@@ -1,7 +1,9 @@
-"""Per-condition statistics of a set of trial outcomes: skip times, skips per set, course time, energy."""
+"""Per-condition statistics of trial outcomes: skip times, skips per set, course time, energy, leg times."""
 
 from __future__ import annotations
 
+import itertools
+import math
 from collections import defaultdict
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -9,7 +11,68 @@ from dataclasses import dataclass
 import numpy as np
 
 from bt_nav.experiments.results import TrialOutcome
+from bt_nav.experiments.runner import plan_for
 from bt_nav.experiments.stats import CountSummary, Estimate, count_ci, mean_ci, ratio_ci
+from bt_nav.geo import distance_m
+from bt_nav.patience import PatienceModel
+
+EARLIEST_QUIT_SHARE = 0.05
+"""The "earliest quit" is the time by which this share of never-reached waypoints have been given up."""
+_QUIT_HORIZON_S = 600
+_LEG_OUTCOMES = ("reached", "skipped")
+
+
+def quit_time_quantile_s(model: PatienceModel, share: float) -> float:
+    """The first whole second by which `share` of the model's quit times (never-reached waypoint) fall."""
+    k, p = model.quit_time_pmf(_QUIT_HORIZON_S)
+    return float(k[np.searchsorted(np.cumsum(p) / np.sum(p), share)])
+
+
+@dataclass(frozen=True, slots=True)
+class LegSummary:
+    """How long the legs patience governs took, against the earliest quit times, and how long they are.
+
+    A skip needs a leg that outlasts the robot's patience, so few legs longer than the earliest quit
+    mean few skips. A leg ends at a waypoint after the start that was reached or skipped and is neither
+    the final waypoint nor a shortcut target (patience does not apply to those).
+
+    Args:
+        times_s: Time on target of every such leg of every trial (for a skipped waypoint, its skip time).
+        lengths_m: Geodesic length of each route leg ending at WP2 ... the last-but-one waypoint.
+        earliest_quit_s: The `EARLIEST_QUIT_SHARE` quantile of the patience model's quit time.
+        arrival_radius_m: The largest arrival radius of the mission's nodes (NaN when none has one).
+    """
+
+    times_s: tuple[float, ...]
+    lengths_m: tuple[float, ...]
+    earliest_quit_s: float
+    arrival_radius_m: float
+
+    @property
+    def median_s(self) -> float:
+        """Median leg time."""
+        return _quantile(self.times_s, 0.5)
+
+    @property
+    def p90_s(self) -> float:
+        """90th percentile of the leg times."""
+        return _quantile(self.times_s, 0.9)
+
+    @property
+    def length_range_m(self) -> tuple[float, float, float]:
+        """Shortest, median and longest route leg (NaN without legs)."""
+        return _quantile(self.lengths_m, 0.0), _quantile(self.lengths_m, 0.5), _quantile(self.lengths_m, 1.0)
+
+    @property
+    def share_outlasting_earliest_quit(self) -> float:
+        """Share of legs that lasted longer than the earliest quit."""
+        if not self.times_s:
+            return math.nan
+        return sum(t > self.earliest_quit_s for t in self.times_s) / len(self.times_s)
+
+
+def _quantile(values: Sequence[float], q: float) -> float:
+    return float(np.quantile(values, q)) if values else math.nan
 
 
 @dataclass(frozen=True, slots=True)
@@ -29,6 +92,7 @@ class ConditionSummary:
         energy_j: Energy per trial.
         skip_rate_by_waypoint: Share of trials that skipped each waypoint (index 0 = WP1).
         skip_times_s: Every skip time, for histograms.
+        legs: Leg times and lengths against the patience model's earliest quit.
     """
 
     key: str
@@ -43,6 +107,7 @@ class ConditionSummary:
     energy_j: Estimate
     skip_rate_by_waypoint: tuple[float, ...]
     skip_times_s: tuple[float, ...]
+    legs: LegSummary
 
     def skip_share(self, waypoints: Sequence[int]) -> float:
         """Share of all skips that happened at the given 1-based waypoints."""
@@ -76,7 +141,36 @@ def summarise(key: str, outcomes: Sequence[TrialOutcome]) -> ConditionSummary:
         energy_j=mean_ci([o.energy_j for o in outcomes]),
         skip_rate_by_waypoint=tuple(float(x) for x in skipped / max(len(outcomes), 1)),
         skip_times_s=tuple(t for o in outcomes for t in o.skip_times_s),
+        legs=summarise_legs(outcomes),
     )
+
+
+def summarise_legs(outcomes: Sequence[TrialOutcome]) -> LegSummary:
+    """Leg statistics of one condition's trials, with the route, patience and radius of the first one's plan.
+
+    The trials of one condition (or one swept value) share their mission and overrides, so one plan
+    describes them all.
+    """
+    if not outcomes:
+        return LegSummary((), (), math.nan, math.nan)
+    times = tuple(
+        row.time_on_target_s
+        for outcome in outcomes
+        for row in outcome.rows
+        if 1 < row.waypoint < len(outcome.rows) and row.outcome in _LEG_OUTCOMES and not row.shortcut_target
+    )
+    plan = plan_for(outcomes[0].spec)
+    governed = plan.waypoints[:-1]
+    lengths = tuple(
+        distance_m(a.lat_deg, a.lon_deg, b.lat_deg, b.lon_deg) for a, b in itertools.pairwise(governed)
+    )
+    radii = [
+        float(radius)
+        for _, node in plan.mission.tree_spec.walk()
+        if (radius := getattr(node.params, "arrival_radius_m", None)) is not None
+    ]
+    earliest = quit_time_quantile_s(plan.mission.patience, EARLIEST_QUIT_SHARE)
+    return LegSummary(times, lengths, earliest, max(radii, default=math.nan))
 
 
 def by_key(outcomes: Sequence[TrialOutcome], key: str = "condition") -> dict[str, list[TrialOutcome]]:
