@@ -19,7 +19,7 @@ from bt_nav.missions.loader import load_mission, tree_signature
 from bt_nav.missions.registry import BuildContext, FollowSidewalkParams, default_registry
 from bt_nav.patience import PatienceModel
 from bt_nav.policies.dqn import DQNAgent, DQNConfig
-from bt_nav.testing import BehaviourHarness, expect_statuses
+from bt_nav.testing import BehaviourHarness, expect_statuses, tick_until
 from tests.geometry import ORIGIN, offset
 
 ROAD_MISSION = Path(__file__).parents[1] / "trees" / "aldrich_road_following.yaml"
@@ -51,11 +51,15 @@ def _harness(agent: DQNAgent | None = None, **params: object) -> BehaviourHarnes
     return BehaviourHarness(follow, route=(TARGET,))
 
 
-def _sensors(distance_m: float = 50.0, heading_deg: float = 0.0, road: bool = True):
+def _sensors(
+    distance_m: float = 50.0, heading_deg: float = 0.0, road: bool = True, road_columns: slice = slice(None)
+):
     lat, lon = offset(*ORIGIN, 180.0, distance_m)  # the target is due north
 
     def script(h: BehaviourHarness) -> None:
-        image = np.full((120, 160, 3), 200 if road else 0, np.uint8)
+        image = np.zeros((120, 160, 3), np.uint8)
+        if road:
+            image[:, road_columns] = 200
         h.gps(lat, lon).heading(heading_deg).set(keys.CAMERA, CameraFrame(image, h.clock.now()))
 
     return script
@@ -99,6 +103,42 @@ def test_fails_over_to_go_to_waypoint_while_no_road_is_in_view() -> None:
         _sensors(road=True)(harness)
         statuses.append(harness.tick())
     assert statuses[:4] == [Status.FAILURE] * 4 and statuses[-1] == Status.RUNNING and agent.calls == 1
+
+
+@pytest.mark.parametrize(
+    ("road_columns", "side", "steering_us"), [(slice(0, 60), "left", 1400), (slice(100, 160), "right", 1600)]
+)
+def test_losing_the_road_turns_toward_where_it_was_seen_then_hands_over(
+    road_columns: slice, side: str, steering_us: int
+) -> None:
+    harness = _harness(search_s=2.0)
+    expect_statuses(harness, [(_sensors(road_columns=road_columns), Status.RUNNING)] * 10)  # one hold
+    lost_at_s = harness.clock.now()
+    expect_statuses(harness, [(_sensors(road=False), Status.RUNNING)] * 15)
+    assert harness.command.steering_us == steering_us and harness.command.throttle_us == 1600
+    assert [e.fields["side"] for e in harness.events_named("road_search")] == [side]
+    failed_at_s = tick_until(harness, lambda h: h.root.status == Status.FAILURE, 1.0, _sensors(road=False))
+    assert 2.0 < failed_at_s - lost_at_s <= 2.25  # the first tick after the 2 s search hands over
+    assert harness.root.feedback_message == "no road in view"
+
+
+def test_a_search_ends_as_soon_as_a_frame_shows_the_road() -> None:
+    agent = ScriptedAgent([0, 0, 1, 0, 0])
+    harness = _harness(agent, search_s=4.0)
+    expect_statuses(harness, [(_sensors(road_columns=slice(0, 60)), Status.RUNNING)] * 10)
+    expect_statuses(harness, [(_sensors(road=False), Status.RUNNING)] * 5)
+    assert harness.command.steering_us == 1400 and agent.calls == 1
+    expect_statuses(harness, [(_sensors(), Status.RUNNING)])
+    assert harness.command.steering_us == 1500 and agent.calls == 2  # the policy decides at once
+    assert len(harness.events_named("road_found")) == 1
+
+
+def test_no_search_when_the_road_was_never_in_view_or_search_is_off() -> None:
+    expect_statuses(_harness(search_s=4.0), [(_sensors(road=False), Status.FAILURE)])
+    harness = _harness(search_s=0.0)
+    expect_statuses(harness, [(_sensors(), Status.RUNNING)] * 10)
+    tick_until(harness, lambda h: h.root.status == Status.FAILURE, 0.2, _sensors(road=False))
+    assert harness.events_named("road_search") == []
 
 
 def test_stops_and_waits_without_a_fix() -> None:
@@ -177,6 +217,8 @@ def test_reaching_a_waypoint_in_shortcut_mode_switches_road_following_back_on() 
 
 
 def test_parameters_are_checked() -> None:
+    with pytest.raises(ConfigError, match="search_s"):
+        FollowSidewalk(search_s=-1.0)
     with pytest.raises(ConfigError, match="hold_s"):
         FollowSidewalk(hold_s=0.0)
     with pytest.raises(ConfigError, match="margin"):

@@ -2,7 +2,8 @@
 # Aldrich Park loop with road following (DESIGN.md §8), high serotonin as in the paper's Aldrich runs.
 # Route: 'aldrich_road_following' of world 'aldrich' (bt_nav/worlds/waypoints.csv, copied from reference/waypoints.csv).
 # The drive slot tries FollowSidewalk (camera + segmenter + DQN, still heading for the waypoint) first; in
-# shortcut mode it fails and GoToWaypoint drives the direct GPS bearing until the next arrival.
+# shortcut mode, or with no road in view after a search, it fails and GoToWaypoint drives the direct GPS
+# bearing (until the next arrival, or until the road comes back into view).
 mission:
   name: aldrich_road_following
   description: "Aldrich Park loop, road following on the sidewalks with GPS-bearing shortcuts, high serotonin."
@@ -46,6 +47,7 @@ tree:
                     hold_s: 1.0          # each DQN action is held 1 s, as in the lab's app
                     margin: 1.0          # Q-value margin of the tie-break toward the waypoint
                     max_frame_age_s: 2.0
+                    search_s: 4.0        # on losing the road, turn toward where it was seen for up to 4 s
                     learn: false         # true: keep learning online during the mission (the paper's way)
                     throttle: slow
                   - type: go_to_waypoint

@@ -5,7 +5,9 @@ stack, and, among the actions whose Q-value is within `margin` of the best, take
 expected turn best matches the bearing to the current waypoint; the action is then held for
 `hold_s` clock seconds. In shortcut mode it fails, so that `GoToWaypoint` drives the direct GPS
 bearing (the lab's skip switch); reaching a waypoint returns the mission to route mode, and road
-following takes over again.
+following takes over again. When the road leaves the view while the policy is driving on it, the
+robot first turns toward the side where it last saw the road, for up to `search_s`, before handing
+over: a robot that drifted off a path edge gets back on it instead of crossing the grass.
 
 ```
 Drive (selector, reactive)
@@ -33,7 +35,14 @@ from bt_nav.blackboard.mission import MissionState
 from bt_nav.blackboard.sensors import CameraFrame
 from bt_nav.errors import ConfigError
 from bt_nav.patience import PatienceModel
-from bt_nav.policies.dqn import DQNAgent, FloatArray, MaskStack, choose_toward, footprint_on_road
+from bt_nav.policies.dqn import (
+    DQNAgent,
+    FloatArray,
+    MaskStack,
+    choose_toward,
+    downsample_mask,
+    footprint_on_road,
+)
 from bt_nav.policies.segmentation import Segmenter, load_segmenter
 from bt_nav.tree import create_mission_tree
 
@@ -54,8 +63,8 @@ class FollowSidewalk(NavBehaviour):
 
     SUCCESS on the first fix within `arrival_radius_m` of the target (the rule of `GoToWaypoint`).
     FAILURE in shortcut mode, with no target, with no camera frame younger than `max_frame_age_s`,
-    or when less than `min_road_fraction` of the segmented mask is road (checked once per hold), so
-    that a selector falls through to `GoToWaypoint`. With no fresh fix or no
+    or when less than `min_road_fraction` of the segmented mask is road (checked once per hold) and a
+    search for it failed, so that a selector falls through to `GoToWaypoint`. With no fresh fix or no
     heading it stops and stays RUNNING. Otherwise RUNNING, holding each action for `hold_s`.
 
     Args:
@@ -71,14 +80,16 @@ class FollowSidewalk(NavBehaviour):
         hold_s: Clock seconds each chosen action is held.
         margin: Actions within this much of the best Q-value are candidates for the waypoint tie-break.
         min_road_fraction: Share of the downsampled mask that must be road for the policy to drive.
+        search_s: Clock seconds to turn toward the last-seen road after losing it while driving on
+            it (0: hand over at once); every new frame is checked, and the policy resumes on road.
         learn: Learn online: explore epsilon-greedily and update the DQN after every decision, with
             the reward read from the segmented mask under the robot's path.
         throttle: Which named throttle pulse to drive at (`slow` or `fast`).
         pulses: The robot's RC pulse map.
 
     Raises:
-        ConfigError: For a non-positive radius, age or hold time, a negative margin, or a road
-            fraction outside [0, 1].
+        ConfigError: For a non-positive radius, age or hold time, a negative margin or search
+            time, or a road fraction outside [0, 1].
     """
 
     def __init__(
@@ -94,6 +105,7 @@ class FollowSidewalk(NavBehaviour):
         hold_s: float = 1.0,
         margin: float = 1.0,
         min_road_fraction: float = 0.05,
+        search_s: float = 4.0,
         learn: bool = False,
         throttle: Literal["slow", "fast"] = "slow",
         pulses: PulseMap | None = None,
@@ -107,11 +119,12 @@ class FollowSidewalk(NavBehaviour):
         ):
             if not value > 0.0:
                 raise ConfigError(f"Expected `{field}` > 0, actually: {value}")
-        if margin < 0.0:
-            raise ConfigError(f"Expected `margin` >= 0, actually: {margin}")
+        for field, value in (("margin", margin), ("search_s", search_s)):
+            if value < 0.0:
+                raise ConfigError(f"Expected `{field}` >= 0, actually: {value}")
         if not 0.0 <= min_road_fraction <= 1.0:
             raise ConfigError(f"Expected `min_road_fraction` in [0, 1], actually: {min_road_fraction}")
-        self.min_road_fraction = min_road_fraction
+        self.min_road_fraction, self.search_s = min_road_fraction, search_s
         self.agent, self.segmenter = agent, segmenter
         self.dqn_path = dqn_path or shipped_model("dqn.pt")
         self.segmenter_path = segmenter_path or shipped_model("segmenter.pt")
@@ -125,6 +138,9 @@ class FollowSidewalk(NavBehaviour):
         self.action: int | None = None
         self._hold_until_s = -np.inf
         self._no_road_until_s = -np.inf
+        self._search_until_s: float | None = None
+        self._searched_frame_s = -np.inf
+        self._road_side = 1
         self._stack: MaskStack | None = None
         self._last_obs: FloatArray | None = None
         self.reads(keys.CAMERA, keys.GPS, keys.HEADING, keys.MISSION)
@@ -147,7 +163,7 @@ class FollowSidewalk(NavBehaviour):
     def initialise(self) -> None:
         """Decide afresh on the first tick: clear the hold and the mask stack."""
         self._hold_until_s = -np.inf
-        self.action, self._last_obs = None, None
+        self.action, self._last_obs, self._search_until_s = None, None, None
         if self._stack is not None:
             self._stack.clear()
 
@@ -165,12 +181,12 @@ class FollowSidewalk(NavBehaviour):
         if isinstance(leg, Status):
             return leg
         turn = leg.turn_deg
+        if self._search_until_s is not None and not self._road_found(frame):
+            return self._search()
         if self.action is None or self.now() >= self._hold_until_s:
             action = self._decide(frame, turn)
             if action is None:
-                self._no_road_until_s = self.now() + self.hold_s
-                self.feedback_message = "no road in view"
-                return Status.FAILURE
+                return self._lost_road()
             self.action, self._hold_until_s = action, self.now() + self.hold_s
         self._command(self.throttle_us, self._agent().config.steering_us[self.action])
         self.feedback_message = (
@@ -179,8 +195,45 @@ class FollowSidewalk(NavBehaviour):
         return Status.RUNNING
 
     def terminate(self, new_status: Status) -> None:
-        """Drop the held action, so the next activation decides at once."""
-        self.action = None
+        """Drop the held action and any search, so the next activation decides at once."""
+        self.action, self._search_until_s = None, None
+
+    def _lost_road(self) -> Status:
+        """Search for the road if the policy was just driving on it; otherwise hand over."""
+        if self.action is None or self.search_s == 0.0:
+            self._no_road_until_s = self.now() + self.hold_s
+            self.feedback_message = "no road in view"
+            return Status.FAILURE
+        self._search_until_s = self.now() + self.search_s
+        self.emit("road_search", side=self._side_name())
+        return self._search()
+
+    def _search(self) -> Status:
+        """Turn sharply toward the last-seen road until the search time runs out, then hand over."""
+        if self._search_until_s is None or self.now() >= self._search_until_s:
+            self.action, self._search_until_s = None, None
+            return self._lost_road()
+        steering = self._agent().config.steering_us
+        self._command(self.throttle_us, steering[0] if self._road_side < 0 else steering[-1])
+        self.feedback_message = f"searching for the road to the {self._side_name()}"
+        return Status.RUNNING
+
+    def _side_name(self) -> str:
+        return "left" if self._road_side < 0 else "right"
+
+    def _road_found(self, frame: CameraFrame) -> bool:
+        """End a search when a new frame shows enough road (the policy then decides at once)."""
+        if frame.time_s <= self._searched_frame_s:
+            return False
+        self._searched_frame_s = frame.time_s
+        agent, segmenter, stack = self._parts()
+        mask = downsample_mask(segmenter(frame.image_rgb), agent.config.mask_width, agent.config.mask_height)
+        if float(np.mean(mask)) < self.min_road_fraction:
+            return False
+        self.emit("road_found")
+        self.action, self._search_until_s, self._last_obs = None, None, None
+        stack.clear()
+        return True
 
     def _agent(self) -> DQNAgent:
         return self._parts()[0]
@@ -222,6 +275,8 @@ class FollowSidewalk(NavBehaviour):
             self._last_obs = None
             return None
         self._last_obs = obs
+        columns = np.mean(obs[-1], axis=0)
+        self._road_side = -1 if float(np.dot(columns, np.linspace(-1.0, 1.0, columns.size))) < 0.0 else 1
         if self.learn:
             agent.steps += 1
             if agent.rng.random() < agent.epsilon:

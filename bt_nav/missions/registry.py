@@ -203,6 +203,9 @@ class FollowSidewalkParams(Params):
     min_road_fraction: float = Field(
         0.05, ge=0.0, le=1.0, description="Share of the mask that must be road for the policy to drive."
     )
+    search_s: float = Field(
+        4.0, ge=0.0, description="Seconds to turn toward the road after losing it (0: hand over at once)."
+    )
     learn: bool = Field(False, description="Learn online from the segmented mask under the robot.")
     throttle: Literal["slow", "fast"] = Field("slow", description="Named throttle pulse to drive at.")
     dqn_model: str | None = Field(
@@ -330,6 +333,7 @@ def _build_follow(p: FollowSidewalkParams, name: str, _: Sequence[Behaviour], ct
         hold_s=p.hold_s,
         margin=p.margin,
         min_road_fraction=p.min_road_fraction,
+        search_s=p.search_s,
         learn=p.learn,
         throttle=p.throttle,
         pulses=ctx.pulses,
