@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import itertools
 import math
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -190,3 +193,15 @@ def test_a_failing_trial_in_a_worker_is_a_plain_bt_nav_error(tmp_path: Path) -> 
         BtNavError, match=r"encinitas_low repetition 0 trial 0 failed: ZeroDivisionError: boom"
     ):
         _outcome(crashed, _specs()[0])  # type: ignore[arg-type]
+
+
+def test_a_worker_keeps_torch_to_one_thread_so_workers_do_not_oversubscribe_cores() -> None:
+    code = (
+        "from bt_nav.experiments.runner import one_thread_per_worker\n"
+        "one_thread_per_worker()\n"
+        "import torch\n"
+        "print(torch.get_num_threads())\n"
+    )
+    env = {k: v for k, v in os.environ.items() if k != "OMP_NUM_THREADS"}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True)
+    assert out.stdout.strip() == "1"

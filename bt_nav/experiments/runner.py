@@ -223,7 +223,7 @@ def _run_here(specs: Sequence[TrialSpec], advance: ProgressHook) -> list[TrialOu
 def _run_pool(specs: Sequence[TrialSpec], workers: int, advance: ProgressHook) -> list[TrialOutcome]:
     context = multiprocessing.get_context("spawn")
     results: list[TrialOutcome | None] = [None] * len(specs)
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=context)
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=one_thread_per_worker)
     try:
         futures: dict[Future[TrialOutcome], int] = {pool.submit(run_one, s): i for i, s in enumerate(specs)}
         for future in as_completed(futures):
@@ -232,6 +232,14 @@ def _run_pool(specs: Sequence[TrialSpec], workers: int, advance: ProgressHook) -
     finally:  # on Ctrl-C, SIGTERM or a failed trial, drop the queued trials instead of running them all
         pool.shutdown(wait=True, cancel_futures=True)
     return [r for r in results if r is not None]
+
+
+def one_thread_per_worker() -> None:
+    """Keep a worker's torch/OpenMP pool to one thread, so W workers load W cores, not W x cores.
+
+    Runs before any trial imports torch (road-following trials do), which reads OMP_NUM_THREADS once.
+    """
+    os.environ["OMP_NUM_THREADS"] = "1"
 
 
 def _outcome(future: Future[TrialOutcome], spec: TrialSpec) -> TrialOutcome:
