@@ -115,7 +115,7 @@ def test_losing_the_road_turns_toward_where_it_was_seen_then_hands_over(
     expect_statuses(harness, [(_sensors(road_columns=road_columns), Status.RUNNING)] * 10)  # one hold
     lost_at_s = harness.clock.now()
     expect_statuses(harness, [(_sensors(road=False), Status.RUNNING)] * 15)
-    assert harness.command.steering_us == steering_us and harness.command.throttle_us == 1600
+    assert harness.command.steering_us == steering_us and harness.command.throttle_us == 1700
     assert [e.fields["side"] for e in harness.events_named("road_search")] == [side]
     failed_at_s = tick_until(harness, lambda h: h.root.status == Status.FAILURE, 1.0, _sensors(road=False))
     assert 2.0 < failed_at_s - lost_at_s <= 2.25  # the first tick after the 2 s search hands over
@@ -157,7 +157,7 @@ def test_holds_each_action_for_one_second_of_clock_time() -> None:
         _sensors()(harness)
         assert harness.tick() == Status.RUNNING
     assert agent.calls == 3
-    assert harness.command.steering_us == 1500 and harness.command.throttle_us == 1600
+    assert harness.command.steering_us == 1500 and harness.command.throttle_us == 1700
 
 
 @pytest.mark.parametrize(

@@ -49,7 +49,7 @@ tree:
                     max_frame_age_s: 2.0
                     search_s: 4.0        # on losing the road, turn toward where it was seen for up to 4 s
                     learn: false         # true: keep learning online during the mission (the paper's way)
-                    throttle: slow
+                    throttle: fast       # as go_to_waypoint: the lab's app drove move(forward_fast)
                   - type: go_to_waypoint
                     arrival_radius_m: 20.0
             - type: advance_waypoint

@@ -84,7 +84,8 @@ class FollowSidewalk(NavBehaviour):
             it (0: hand over at once); every new frame is checked, and the policy resumes on road.
         learn: Learn online: explore epsilon-greedily and update the DQN after every decision, with
             the reward read from the segmented mask under the robot's path.
-        throttle: Which named throttle pulse to drive at (`slow` or `fast`).
+        throttle: Which named throttle pulse to drive at (`slow` or `fast`; `fast` as the lab's app and
+            `GoToWaypoint`, which the robot's 0.85 m/s cruise speed was calibrated for).
         pulses: The robot's RC pulse map.
 
     Raises:
@@ -107,7 +108,7 @@ class FollowSidewalk(NavBehaviour):
         min_road_fraction: float = 0.05,
         search_s: float = 4.0,
         learn: bool = False,
-        throttle: Literal["slow", "fast"] = "slow",
+        throttle: Literal["slow", "fast"] = "fast",
         pulses: PulseMap | None = None,
     ) -> None:
         super().__init__(name)

@@ -207,7 +207,9 @@ class FollowSidewalkParams(Params):
         4.0, ge=0.0, description="Seconds to turn toward the road after losing it (0: hand over at once)."
     )
     learn: bool = Field(False, description="Learn online from the segmented mask under the robot.")
-    throttle: Literal["slow", "fast"] = Field("slow", description="Named throttle pulse to drive at.")
+    throttle: Literal["slow", "fast"] = Field(
+        "fast", description="Named throttle pulse to drive at (fast: as go_to_waypoint and the lab's app)."
+    )
     dqn_model: str | None = Field(
         None, description="DQN checkpoint: absolute, or relative to the bt_nav package (null: models/dqn.pt)."
     )
