@@ -16,6 +16,8 @@ from bt_nav.experiments.figures import (
     waypoint_skip_rates,
 )
 from bt_nav.experiments.protocol import (
+    ALDRICH_HIGH,
+    ALDRICH_ROAD,
     DEFAULT_TREES,
     PAPER_CONDITIONS,
     Overrides,
@@ -25,7 +27,7 @@ from bt_nav.experiments.protocol import (
 from bt_nav.experiments.report import PAPER_SKIP_TIME_S, ReportRow, print_table, report_rows, write_markdown
 from bt_nav.experiments.results import TrialOutcome, write_trials_csv
 from bt_nav.experiments.runner import Backend, plan_for, run_trials
-from bt_nav.experiments.summary import ConditionSummary, by_key, summarise
+from bt_nav.experiments.summary import ConditionSummary, by_key, compare_road, summarise
 
 
 @dataclass(frozen=True, slots=True)
@@ -79,7 +81,13 @@ def run_paper(
     wall_s = wall.now()
     summaries = {key: summarise(key, group) for key, group in by_key(outcomes).items()}
     models = {spec.condition: plan_for(spec).mission.patience for spec in specs if spec.repetition == 0}
-    rows = report_rows(summaries)
+    grouped = by_key(outcomes)
+    road = (
+        compare_road(grouped[ALDRICH_ROAD.key], grouped[ALDRICH_HIGH.key])
+        if ALDRICH_ROAD.key in grouped and ALDRICH_HIGH.key in grouped
+        else None
+    )
+    rows = report_rows(summaries, road)
     print_table(rows, console)
     files = [write_trials_csv(out / "trials.csv", outcomes)]
     figures = [
@@ -96,7 +104,7 @@ def run_paper(
         "times."
     )
     model_means = {key: model_mean_quit_s(model) for key, model in models.items()}
-    files.append(write_markdown(out / "report.md", rows, summaries, model_means, header, figures))
+    files.append(write_markdown(out / "report.md", rows, summaries, model_means, header, figures, road))
     return PaperRun(
         tuple(outcomes), summaries, tuple(rows), tuple(c.key for c in missing), wall_s, tuple(files + figures)
     )

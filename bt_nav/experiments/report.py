@@ -18,7 +18,7 @@ from rich.table import Table
 
 from bt_nav.experiments.protocol import ALDRICH_HIGH, ALDRICH_ROAD, ENCINITAS_HIGH, ENCINITAS_LOW, Condition
 from bt_nav.experiments.stats import poisson_exact_ci
-from bt_nav.experiments.summary import EARLIEST_QUIT_SHARE, ConditionSummary
+from bt_nav.experiments.summary import EARLIEST_QUIT_SHARE, ConditionSummary, RoadComparison
 
 NOT_AVAILABLE = "not available"
 SKIP_TIME_TOLERANCE_S = 3.0
@@ -113,42 +113,56 @@ def _aldrich_rows(summary: ConditionSummary) -> list[ReportRow]:
     ]
 
 
-def _road_rows(summary: ConditionSummary | None) -> list[ReportRow]:
+def _road_rows(summary: ConditionSummary | None, versus: RoadComparison | None) -> list[ReportRow]:
     title = ALDRICH_ROAD.title
+    paper_ratio = f"{PAPER_ROAD_COURSE_S / PAPER_ALDRICH_COURSE_S:.3f} (6:40 / 6:01)"
     if summary is None:
         return [
             ReportRow(title, "course time (s)", f"{PAPER_ROAD_COURSE_S:.0f} (6:40)", NOT_AVAILABLE, ""),
-            ReportRow(title, "waypoints reached", "all", NOT_AVAILABLE, ""),
-            ReportRow(title, "energy (J)", "less than with shortcuts", NOT_AVAILABLE, ""),
+            ReportRow(title, "course time, road / shortcut", paper_ratio, NOT_AVAILABLE, ""),
+            ReportRow(title, "trials reaching every waypoint", "all (1 of 1)", NOT_AVAILABLE, ""),
+            ReportRow(title, "energy, road / shortcut", "below 1 (less energy)", NOT_AVAILABLE, ""),
         ]
+    n_trials = f"{summary.trials} trials"
+    course = ReportRow(
+        title, "course time (s)", f"{PAPER_ROAD_COURSE_S:.0f} (6:40)", summary.course_time_s.text(0), n_trials
+    )
+    reached = f"{summary.reached.text(2)} waypoints per trial"
+    if versus is None:
+        return [course, ReportRow(title, "waypoints reached per trial", "all", reached, n_trials)]
     return [
+        course,
         ReportRow(
-            title,
-            "course time (s)",
-            f"{PAPER_ROAD_COURSE_S:.0f} (6:40)",
-            summary.course_time_s.text(0),
-            f"{summary.course_time_s.n} trials",
+            title, "course time, road / shortcut", paper_ratio, versus.time_ratio.text(3),
+            f"{versus.time_ratio.n} seed pairs",
         ),
-        ReportRow(title, "waypoints reached", "all", summary.reached.text(2), f"{summary.reached.n} trials"),
         ReportRow(
-            title,
-            "energy (J)",
-            "less than with shortcuts",
-            summary.energy_j.text(0),
-            f"{summary.energy_j.n} trials",
+            title, "trials reaching every waypoint", "all (1 of 1)",
+            f"{versus.every_waypoint.text(2)}; {reached}", n_trials,
         ),
-    ]
+        ReportRow(
+            title, "energy, road / shortcut", "below 1 (less energy)", versus.energy_ratio.text(3),
+            f"{versus.energy_ratio.n} seed pairs",
+        ),
+    ]  # fmt: skip
 
 
-def report_rows(summaries: Mapping[str, ConditionSummary]) -> list[ReportRow]:
-    """The comparison rows for whatever conditions were run; road following says "not available" if absent."""
+def report_rows(
+    summaries: Mapping[str, ConditionSummary], road: RoadComparison | None = None
+) -> list[ReportRow]:
+    """The comparison rows for whatever conditions were run; road following says "not available" if absent.
+
+    Args:
+        summaries: Statistics per condition key.
+        road: Road following against the shortcut runs of the same seeds, when both ran.
+    """
     rows: list[ReportRow] = []
     for condition in (ENCINITAS_LOW, ENCINITAS_HIGH, ALDRICH_HIGH):
         if condition.key in summaries:
             rows.extend(_skip_rows(condition, summaries[condition.key]))
     if ALDRICH_HIGH.key in summaries:
         rows.extend(_aldrich_rows(summaries[ALDRICH_HIGH.key]))
-    rows.extend(_road_rows(summaries.get(ALDRICH_ROAD.key)))
+    rows.extend(_road_rows(summaries.get(ALDRICH_ROAD.key), road))
     return rows
 
 
@@ -245,7 +259,22 @@ def _aldrich_finding(summary: ConditionSummary) -> str:
     )
 
 
-def discussion(summaries: Mapping[str, ConditionSummary], model_means_s: Mapping[str, float]) -> str:
+def _road_finding(versus: RoadComparison) -> str:
+    slower = "longer" if versus.time_ratio.mean > 1 else "shorter"
+    energy = "less" if versus.energy_ratio.mean < 1 else "more"
+    return (
+        f"- {ALDRICH_ROAD.title}: on the same seeds as the shortcut runs it took {slower} "
+        f"({versus.time_ratio.text(3)} times the course time; paper 1.108) and used {energy} energy "
+        f"({versus.energy_ratio.text(3)} times; paper: less); {versus.every_waypoint.text(2)} of its trials "
+        "reached every waypoint (paper: its one trial did)."
+    )
+
+
+def discussion(
+    summaries: Mapping[str, ConditionSummary],
+    model_means_s: Mapping[str, float],
+    road: RoadComparison | None = None,
+) -> str:
     """The findings, condition by condition, with the numbers behind each statement."""
     lines = ["## Findings", ""]
     for condition in (ENCINITAS_LOW, ENCINITAS_HIGH, ALDRICH_HIGH):
@@ -263,6 +292,8 @@ def discussion(summaries: Mapping[str, ConditionSummary], model_means_s: Mapping
         lines.append(_aldrich_finding(summaries[ALDRICH_HIGH.key]))
     if ALDRICH_ROAD.key not in summaries:
         lines.append(f"- {ALDRICH_ROAD.title}: {NOT_AVAILABLE}: its mission file is not in the trees folder.")
+    elif road is not None:
+        lines.append(_road_finding(road))
     lines += ["", "## Why the simulation may differ from the paper", "", *_CAVEATS]
     return "\n".join(lines)
 
@@ -290,6 +321,7 @@ def write_markdown(
     model_means_s: Mapping[str, float],
     header: str,
     figures: Sequence[Path] = (),
+    road: RoadComparison | None = None,
 ) -> Path:
     """Write `report.md`: header, table, skip rates per waypoint, leg durations, findings, figures."""
     parts = [
@@ -304,7 +336,7 @@ def write_markdown(
         leg_table(summaries),
         "",
     ]
-    parts.append(discussion(summaries, model_means_s))
+    parts.append(discussion(summaries, model_means_s, road))
     if figures:
         parts += ["", "## Figures", ""]
         parts += [f"![{figure.stem}]({figure.name})" for figure in figures]

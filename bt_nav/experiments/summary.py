@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 from collections import defaultdict
@@ -171,6 +172,39 @@ def summarise_legs(outcomes: Sequence[TrialOutcome]) -> LegSummary:
     ]
     earliest = quit_time_quantile_s(plan.mission.patience, EARLIEST_QUIT_SHARE)
     return LegSummary(times, lengths, earliest, max(radii, default=math.nan))
+
+
+@dataclass(frozen=True, slots=True)
+class RoadComparison:
+    """Road following against the shortcut runs on the same seeds (the paper's trade-off).
+
+    Args:
+        time_ratio: Course time, road / shortcut (ratio of means over pairs where both completed).
+        energy_ratio: Energy, road / shortcut (ratio of means over all pairs).
+        every_waypoint: Share of road-following trials that reached every waypoint (no skip).
+    """
+
+    time_ratio: Estimate
+    energy_ratio: Estimate
+    every_waypoint: Estimate
+
+
+def compare_road(road: Sequence[TrialOutcome], shortcut: Sequence[TrialOutcome]) -> RoadComparison:
+    """Pair each road-following trial with the shortcut trial of the same seed; paired-bootstrap ratios."""
+    by_seed = {o.spec.seed: o for o in shortcut}
+    pairs = [(r, by_seed[r.spec.seed]) for r in road if r.spec.seed in by_seed]
+    timed = [(r, s) for r, s in pairs if r.complete and s.complete]
+    return RoadComparison(
+        time_ratio=_paired_ratio([r.elapsed_s for r, _ in timed], [s.elapsed_s for _, s in timed]),
+        energy_ratio=_paired_ratio([r.energy_j for r, _ in pairs], [s.energy_j for _, s in pairs]),
+        every_waypoint=mean_ci([float(o.complete and o.skips == 0) for o in road]),
+    )
+
+
+def _paired_ratio(numerator: Sequence[float], denominator: Sequence[float]) -> Estimate:
+    """sum(numerator) / sum(denominator) over pairs, the bootstrap resampling pairs; n counts the pairs."""
+    estimate = ratio_ci(numerator, denominator)
+    return dataclasses.replace(estimate, n=len(numerator), method="paired bootstrap (BCa)")
 
 
 def by_key(outcomes: Sequence[TrialOutcome], key: str = "condition") -> dict[str, list[TrialOutcome]]:
