@@ -21,7 +21,7 @@ import numpy as np
 import torch
 from stable_baselines3 import DQN
 
-from bt_nav.cli.train import evaluate_course
+from bt_nav.cli.train import FAST_THROTTLE_US, evaluate_course
 from bt_nav.policies.dqn import DQNAgent, DQNConfig, train_in_env
 from bt_nav.randomness import seed_everything
 from bt_nav.sim.sidewalk_env import SidewalkFollowEnv
@@ -57,11 +57,20 @@ def main() -> None:
 
     start = time.perf_counter()
     ours = DQNAgent(config, args.seed)
-    train_in_env(ours, SidewalkFollowEnv(args.world, max_steps=args.steps), args.episodes, args.seed)
+    train_in_env(
+        ours,
+        SidewalkFollowEnv(
+            args.world, max_steps=args.steps, terminate_off_sidewalk=False, throttle_us=FAST_THROTTLE_US
+        ),
+        args.episodes,
+        args.seed,
+    )
     ours_s, budget = time.perf_counter() - start, ours.steps
 
     start = time.perf_counter()
-    env = SidewalkFollowEnv(args.world, max_steps=args.steps)
+    env = SidewalkFollowEnv(
+        args.world, max_steps=args.steps, terminate_off_sidewalk=False, throttle_us=FAST_THROTTLE_US
+    )
     model = DQN(
         "MlpPolicy",
         env,

@@ -17,6 +17,7 @@ import typer
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
+from bt_nav.blackboard.command import PulseMap
 from bt_nav.clock import WallClock
 from bt_nav.policies import segmentation
 from bt_nav.policies.dqn import DQNAgent, DQNConfig, EpisodeStats, choose_toward, train_in_env
@@ -29,6 +30,9 @@ from bt_nav.sim.sidewalk_env import (
     longest_sidewalk,
 )
 from bt_nav.sim.world import load_world
+
+FAST_THROTTLE_US = PulseMap().throttle_fast_us
+"""The `fast` pulse, which go_to_waypoint and follow_sidewalk drive at: train and test the policy there."""
 
 train_app = typer.Typer(help="Train the road-following models on simulator renders.", no_args_is_help=True)
 _console = Console(stderr=True)
@@ -124,11 +128,20 @@ def train_dqn_run(
     margin: float = 1.0,
     seed: int = 0,
     segmenter: Path | None = None,
+    throttle_us: int = FAST_THROTTLE_US,
+    end_off_sidewalk: bool = False,
 ) -> DQNReport:
-    """Train a DQN in `SidewalkFollowEnv`, save it, and drive a held-out course (`bt-nav train dqn`)."""
+    """Train a DQN in `SidewalkFollowEnv`, save it, and drive a held-out course (`bt-nav train dqn`).
+
+    By default it trains at the throttle the missions drive at (`fast`) and keeps each episode going
+    after the robot leaves the sidewalk (the penalty then comes every action), so the policy also
+    learns to get back on; `end_off_sidewalk` ends the episode there instead.
+    """
     seed_everything(seed)
     agent = DQNAgent(DQNConfig(), seed)
-    env = SidewalkFollowEnv(world, max_steps=max_steps)
+    env = SidewalkFollowEnv(
+        world, max_steps=max_steps, throttle_us=throttle_us, terminate_off_sidewalk=end_off_sidewalk
+    )
     wall = WallClock()
     with _progress() as progress:
         task = progress.add_task("dqn", total=episodes, info="")
@@ -140,7 +153,7 @@ def train_dqn_run(
         train_in_env(agent, env, episodes, seed, episode)
     train_s = wall.now()
     agent.save(out)
-    result = evaluate_course(agent, test_world, course_m, margin, seed, segmenter)
+    result = evaluate_course(agent, test_world, course_m, margin, seed, segmenter, throttle_us)
     return DQNReport(episodes, agent.steps, train_s, result.distance_m, result.on_sidewalk_fraction)
 
 
@@ -151,6 +164,7 @@ def evaluate_course(
     margin: float = 1.0,
     seed: int = 0,
     segmenter: Path | None = None,
+    throttle_us: int = FAST_THROTTLE_US,
 ) -> CourseResult:
     """Drive a world's longest sidewalk for `course_m` with the greedy policy and its waypoint tie-break.
 
@@ -161,6 +175,7 @@ def evaluate_course(
         margin: Q margin of the tie-break toward the target point.
         seed: Reset seed (start noise, sensor noise, lighting).
         segmenter: Checkpoint of the segmenter whose masks the policy sees (None: the true masks).
+        throttle_us: Throttle pulse to drive at, µs.
 
     Returns:
         Distance driven and distance on the sidewalk.
@@ -172,6 +187,7 @@ def evaluate_course(
         max_distance_m=course_m,
         max_steps=int(20 * course_m),
         terminate_off_sidewalk=False,
+        throttle_us=throttle_us,
         segmenter=None if segmenter is None else segmentation.load_segmenter(segmenter),
     )
 
@@ -216,11 +232,20 @@ def dqn_command(
     segmenter: Annotated[
         Path | None, typer.Option(help="Drive the course on this segmenter's masks (default: true masks).")
     ] = None,
+    throttle_us: Annotated[
+        int, typer.Option(min=1000, max=2000, help="Throttle pulse in training and on the course, µs.")
+    ] = FAST_THROTTLE_US,
+    end_off_sidewalk: Annotated[
+        bool, typer.Option(help="End an episode when the robot leaves the sidewalk (default: keep going).")
+    ] = False,
     threads: Annotated[int, typer.Option(min=1, help="torch CPU threads.")] = 1,
 ) -> None:
     """Train the road-following DQN; print the on-sidewalk fraction over a held-out course."""
     torch.set_num_threads(threads)
-    report = train_dqn_run(out, world, test_world, episodes, steps, course_m, margin, seed, segmenter)
+    report = train_dqn_run(
+        out, world, test_world, episodes, steps, course_m, margin, seed, segmenter,
+        throttle_us=throttle_us, end_off_sidewalk=end_off_sidewalk,
+    )  # fmt: skip
     typer.echo(
         f"{report.episodes} episodes, {report.steps} actions in {report.train_s:.0f} s; held-out course "
         f"({test_world}, {report.course_m:.0f} m): {100 * report.on_sidewalk_fraction:.1f} % "
