@@ -9,7 +9,7 @@ from py_trees.common import Status
 
 from bt_nav.behaviours.base import NavBehaviour
 from bt_nav.blackboard import keys
-from bt_nav.blackboard.command import MotorCommand, PulseMap
+from bt_nav.blackboard.command import PulseMap
 from bt_nav.blackboard.sensors import SonarRanges
 from bt_nav.errors import ConfigError
 
@@ -185,7 +185,7 @@ class AvoidObstacle(NavBehaviour):
             "passing": (p.throttle_slow_us, p.steer_none_us),
             "reversing": (p.throttle_reverse_us, p.steer_none_us),
         }[side]
-        self.board.set(keys.MOTOR, MotorCommand(throttle, steering, self.name))
+        self.command(throttle, steering)
         if side != self._last_side:
             ranges = {"left_m": sonar.left_m, "centre_m": sonar.centre_m, "right_m": sonar.right_m}
             self.emit("obstacle", side=side, **ranges)

@@ -7,8 +7,9 @@ from typing import Any
 import py_trees
 from py_trees.common import Access
 
+from bt_nav.blackboard.command import MotorCommand
 from bt_nav.blackboard.events import EventLog
-from bt_nav.blackboard.keys import EVENTS
+from bt_nav.blackboard.keys import EVENTS, MOTOR
 from bt_nav.clock import Clock
 from bt_nav.errors import ConfigError
 from bt_nav.randomness import RandomStreams
@@ -45,6 +46,7 @@ class NavBehaviour(py_trees.behaviour.Behaviour):
         self.board.register_key(EVENTS, access=Access.READ)
         self.clock: Clock | None = None
         self.feedback_message = "not yet ticked"
+        self._last_command: MotorCommand | None = None
 
     def reads(self, *keys: str) -> None:
         """Declare blackboard keys this behaviour reads."""
@@ -55,6 +57,16 @@ class NavBehaviour(py_trees.behaviour.Behaviour):
         """Declare blackboard keys this behaviour writes."""
         for key in keys:
             self.board.register_key(key, access=Access.WRITE)
+
+    def command(self, throttle_us: int, steering_us: int) -> None:
+        """Write a motor command in this behaviour's name (declare write access to the motor key).
+
+        Reuses the last command object while the pulses stay the same, as they do on most ticks.
+        """
+        last = self._last_command
+        if last is None or (last.throttle_us, last.steering_us) != (throttle_us, steering_us):
+            self._last_command = last = MotorCommand(throttle_us, steering_us, self.name)
+        self.board.set(MOTOR, last)
 
     def setup(self, **kwargs: Any) -> None:
         """Take the clock from the tree's setup arguments."""

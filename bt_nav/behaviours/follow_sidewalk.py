@@ -30,7 +30,7 @@ from bt_nav.behaviours.base import NavBehaviour
 from bt_nav.behaviours.go_to_waypoint import GoToWaypoint
 from bt_nav.behaviours.navigation import TargetTracker, approach_target
 from bt_nav.blackboard import keys
-from bt_nav.blackboard.command import MotorCommand, PulseMap
+from bt_nav.blackboard.command import PulseMap
 from bt_nav.blackboard.mission import MissionState
 from bt_nav.blackboard.sensors import CameraFrame
 from bt_nav.errors import ConfigError
@@ -189,7 +189,7 @@ class FollowSidewalk(NavBehaviour):
             if action is None:
                 return self._lost_road()
             self.action, self._hold_until_s = action, self.now() + self.hold_s
-        self._command(self.throttle_us, self._agent().config.steering_us[self.action])
+        self.command(self.throttle_us, self._agent().config.steering_us[self.action])
         self.feedback_message = (
             f"{leg.target.name}: {leg.located.distance_m:.1f} m, turn {turn:+.0f}°, action {self.action}"
         )
@@ -215,7 +215,7 @@ class FollowSidewalk(NavBehaviour):
             self.action, self._search_until_s = None, None
             return self._lost_road()
         steering = self._agent().config.steering_us
-        self._command(self.throttle_us, steering[0] if self._road_side < 0 else steering[-1])
+        self.command(self.throttle_us, steering[0] if self._road_side < 0 else steering[-1])
         self.feedback_message = f"searching for the road to the {self._side_name()}"
         return Status.RUNNING
 
@@ -283,9 +283,6 @@ class FollowSidewalk(NavBehaviour):
             if agent.rng.random() < agent.epsilon:
                 return int(agent.rng.integers(agent.config.n_actions))
         return choose_toward(agent.q_values(obs), turn_deg, self.margin, agent.config)
-
-    def _command(self, throttle_us: int, steering_us: int) -> None:
-        self.board.set(keys.MOTOR, MotorCommand(throttle_us, steering_us, self.name))
 
 
 def create_road_following_tree(

@@ -9,7 +9,7 @@ from py_trees.common import Status
 from bt_nav.behaviours.base import NavBehaviour
 from bt_nav.behaviours.navigation import TargetTracker, approach_target
 from bt_nav.blackboard import keys
-from bt_nav.blackboard.command import MotorCommand, PulseMap
+from bt_nav.blackboard.command import PulseMap
 from bt_nav.errors import ConfigError
 from bt_nav.policies.steering import BangBangSteering, ProportionalSteering
 
@@ -53,7 +53,6 @@ class GoToWaypoint(NavBehaviour):
         )
         self.steering = steering or BangBangSteering()
         self.tracker = TargetTracker()
-        self._last_command: MotorCommand | None = None
         self.reads(keys.GPS, keys.HEADING, keys.MISSION)
         self.writes(keys.MOTOR)
 
@@ -62,15 +61,8 @@ class GoToWaypoint(NavBehaviour):
         leg = approach_target(self, self.tracker, self.arrival_radius_m, self.max_fix_age_s, self.pulses)
         if isinstance(leg, Status):
             return leg
-        self._command(self.throttle_us, self.steering.steering_us(leg.turn_deg, self.pulses))
+        self.command(self.throttle_us, self.steering.steering_us(leg.turn_deg, self.pulses))
         self.feedback_message = (
             f"{leg.target.name}: {leg.located.distance_m:.1f} m, turn {leg.turn_deg:+.0f}°"
         )
         return Status.RUNNING
-
-    def _command(self, throttle_us: int, steering_us: int) -> None:
-        """Write the command, reusing the last one when the pulses have not changed (most ticks)."""
-        last = self._last_command
-        if last is None or (last.throttle_us, last.steering_us) != (throttle_us, steering_us):
-            self._last_command = last = MotorCommand(throttle_us, steering_us, self.name)
-        self.board.set(keys.MOTOR, last)

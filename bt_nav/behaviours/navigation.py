@@ -9,7 +9,7 @@ from py_trees.common import Status
 from bt_nav import geo
 from bt_nav.behaviours.base import NavBehaviour
 from bt_nav.blackboard import keys
-from bt_nav.blackboard.command import MotorCommand, PulseMap
+from bt_nav.blackboard.command import PulseMap
 from bt_nav.blackboard.mission import MissionState, Waypoint
 from bt_nav.blackboard.sensors import GpsFix, Heading
 
@@ -85,8 +85,7 @@ def approach_target(
     fix: GpsFix | None = behaviour.board.get(keys.GPS)
     heading: Heading | None = behaviour.board.get(keys.HEADING)
     if fix is None or heading is None or behaviour.now() - fix.time_s > max_fix_age_s:
-        stop = MotorCommand(pulses.throttle_stop_us, pulses.steer_none_us, behaviour.name)
-        behaviour.board.set(keys.MOTOR, stop)
+        behaviour.command(pulses.throttle_stop_us, pulses.steer_none_us)
         behaviour.feedback_message = f"stopped: no fresh GPS fix for {target.name}"
         return Status.RUNNING
     located = tracker.locate(fix, target)
