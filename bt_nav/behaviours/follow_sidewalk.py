@@ -43,7 +43,7 @@ from bt_nav.policies.dqn import (
     downsample_mask,
     footprint_on_road,
 )
-from bt_nav.policies.segmentation import Segmenter, load_segmenter
+from bt_nav.policies.segmentation import Mask, Segmenter, load_segmenter
 from bt_nav.tree import create_mission_tree
 
 Behaviour = py_trees.behaviour.Behaviour
@@ -140,7 +140,7 @@ class FollowSidewalk(NavBehaviour):
         self._hold_until_s = -np.inf
         self._no_road_until_s = -np.inf
         self._search_until_s: float | None = None
-        self._searched_frame_s = -np.inf
+        self._segmented: tuple[float, Mask] | None = None
         self._road_side = 1
         self._stack: MaskStack | None = None
         self._last_obs: FloatArray | None = None
@@ -202,9 +202,7 @@ class FollowSidewalk(NavBehaviour):
     def _lost_road(self) -> Status:
         """Search for the road if the policy was just driving on it; otherwise hand over."""
         if self.action is None or self.search_s == 0.0:
-            self._no_road_until_s = self.now() + self.hold_s
-            self.feedback_message = "no road in view"
-            return Status.FAILURE
+            return self._hand_over()
         self._search_until_s = self.now() + self.search_s
         self.emit("road_search", side=self._side_name())
         return self._search()
@@ -213,22 +211,25 @@ class FollowSidewalk(NavBehaviour):
         """Turn sharply toward the last-seen road until the search time runs out, then hand over."""
         if self._search_until_s is None or self.now() >= self._search_until_s:
             self.action, self._search_until_s = None, None
-            return self._lost_road()
+            return self._hand_over()
         steering = self._agent().config.steering_us
         self.command(self.throttle_us, steering[0] if self._road_side < 0 else steering[-1])
         self.feedback_message = f"searching for the road to the {self._side_name()}"
         return Status.RUNNING
 
+    def _hand_over(self) -> Status:
+        """Fail for one hold with no road in view, so that the selector's next child drives."""
+        self._no_road_until_s = self.now() + self.hold_s
+        self.feedback_message = "no road in view"
+        return Status.FAILURE
+
     def _side_name(self) -> str:
         return "left" if self._road_side < 0 else "right"
 
     def _road_found(self, frame: CameraFrame) -> bool:
-        """End a search when a new frame shows enough road (the policy then decides at once)."""
-        if frame.time_s <= self._searched_frame_s:
-            return False
-        self._searched_frame_s = frame.time_s
-        agent, segmenter, stack = self._parts()
-        mask = downsample_mask(segmenter(frame.image_rgb), agent.config.mask_width, agent.config.mask_height)
+        """End a search when the frame shows enough road (the policy then decides at once)."""
+        agent, _, stack = self._parts()
+        mask = downsample_mask(self._segment(frame), agent.config.mask_width, agent.config.mask_height)
         if float(np.mean(mask)) < self.min_road_fraction:
             return False
         self.emit("road_found")
@@ -253,6 +254,12 @@ class FollowSidewalk(NavBehaviour):
             return f"shortcut mode: direct GPS bearing to {mission.target.name}"
         return "no fresh camera frame" if frame is None else None
 
+    def _segment(self, frame: CameraFrame) -> Mask:
+        """The road mask of a frame, segmented once however many ticks look at it."""
+        if self._segmented is None or self._segmented[0] != frame.time_s:
+            self._segmented = (frame.time_s, self._parts()[1](frame.image_rgb))
+        return self._segmented[1]
+
     def _fresh_frame(self) -> CameraFrame | None:
         frame: CameraFrame | None = self.board.get(keys.CAMERA)
         if frame is None or self.now() - frame.time_s > self.max_frame_age_s:
@@ -265,8 +272,8 @@ class FollowSidewalk(NavBehaviour):
         Returns:
             The action, or None when too little of the mask is road for the policy to drive.
         """
-        agent, segmenter, stack = self._parts()
-        obs = stack.push(segmenter(frame.image_rgb))
+        agent, _, stack = self._parts()
+        obs = stack.push(self._segment(frame))
         if self.learn and self._last_obs is not None and self.action is not None:
             on_road = footprint_on_road(obs[-1])
             reward = ONLINE_ON_ROAD_REWARD if on_road else ONLINE_OFF_ROAD_PENALTY
