@@ -225,6 +225,10 @@ def test_parameters_are_checked() -> None:
         FollowSidewalk(margin=-1.0)
     with pytest.raises(ConfigError, match="min_road_fraction"):
         FollowSidewalk(min_road_fraction=1.5)
+    with pytest.raises(ConfigError, match="passed_angle_deg"):
+        FollowSidewalk(passed_angle_deg=0.0)
+    with pytest.raises(ConfigError, match="passed_for_s"):
+        FollowSidewalk(passed_for_s=-1.0)
 
 
 @pytest.mark.skipif(not shipped_model("dqn.pt").exists(), reason="no shipped checkpoints")
@@ -243,10 +247,18 @@ def test_the_shipped_yaml_mission_builds_the_road_following_tree() -> None:
 def test_yaml_parameters_reach_the_behaviour_and_model_paths_resolve() -> None:
     node_type = default_registry().get("follow_sidewalk")
     assert node_type is not None
-    params = FollowSidewalkParams(hold_s=0.5, margin=2.0, learn=True, dqn_model="models/dqn.pt")
+    params = FollowSidewalkParams(
+        hold_s=0.5,
+        margin=2.0,
+        passed_angle_deg=120.0,
+        passed_for_s=2.0,
+        learn=True,
+        dqn_model="models/dqn.pt",
+    )
     built = node_type.build(params, "Follow", [], BuildContext())
     assert isinstance(built, FollowSidewalk)
     assert (built.hold_s, built.margin, built.learn) == (0.5, 2.0, True)
+    assert (built.passed_angle_deg, built.passed_for_s) == (120.0, 2.0)
     assert built.dqn_path == shipped_model("dqn.pt").resolve()
     assert built.segmenter_path == shipped_model("segmenter.pt")
 
@@ -254,7 +266,70 @@ def test_yaml_parameters_reach_the_behaviour_and_model_paths_resolve() -> None:
 def test_yaml_parameters_are_validated() -> None:
     with pytest.raises(ValidationError, match="hold_s"):
         FollowSidewalkParams(hold_s=0.0)
+    with pytest.raises(ValidationError, match="passed_angle_deg"):
+        FollowSidewalkParams(passed_angle_deg=270.0)
     with pytest.raises(ValidationError, match="no checkpoint file"):
         FollowSidewalkParams(segmenter_model="models/missing.pt")
     with pytest.raises(ValidationError, match="extra"):
         FollowSidewalkParams.model_validate({"hold_seconds": 1.0})
+
+
+def _route_with_two_legs() -> tuple[Waypoint, Waypoint]:
+    return TARGET, Waypoint(*offset(*ORIGIN, 0.0, 200.0), name="WP2")
+
+
+def test_once_the_road_leads_past_the_target_the_rest_of_the_leg_goes_direct() -> None:
+    follow = FollowSidewalk(agent=ScriptedAgent([0, 0, 1, 0, 0]), segmenter=_road, passed_for_s=1.0)
+    harness = BehaviourHarness(
+        create_road_following_tree(PatienceModel(), follow), route=_route_with_two_legs()
+    )
+    harness.set(keys.SONAR, None)
+    expect_statuses(harness, [(_sensors(distance_m=30.0, heading_deg=10.0), Status.RUNNING)] * 5)
+    assert harness.command.source == "FollowSidewalk"
+    for _ in range(10):  # 1 s with the target behind (heading south, target north): still the policy
+        _sensors(distance_m=25.0, heading_deg=180.0)(harness)
+        harness.tick()
+        assert harness.command.source == "FollowSidewalk"
+    _sensors(distance_m=25.0, heading_deg=180.0)(harness)
+    harness.tick()
+    assert harness.command.source == "GoToWaypoint" and follow.status == Status.FAILURE
+    assert [e.fields["target"] for e in harness.events_named("road_passed_target")] == ["WP1"]
+    for _ in range(20):  # the target ahead again, road in view: the leg stays direct
+        _sensors(distance_m=25.0, heading_deg=0.0)(harness)
+        harness.tick()
+        assert harness.command.source == "GoToWaypoint"
+    _sensors(distance_m=10.0, heading_deg=0.0)(harness)  # arrival at WP1: the next leg follows the road
+    harness.tick()
+    assert harness.mission.target_index == 1
+    _sensors(distance_m=10.0, heading_deg=0.0)(harness)
+    harness.tick()
+    assert harness.command.source == "FollowSidewalk"
+
+
+def test_a_short_swing_of_the_heading_or_a_target_behind_from_the_start_is_not_a_pass() -> None:
+    harness = _harness(passed_for_s=1.0)
+    expect_statuses(harness, [(_sensors(heading_deg=0.0), Status.RUNNING)] * 3)
+    swing = [(_sensors(heading_deg=170.0), Status.RUNNING)] * 5 + [
+        (_sensors(heading_deg=0.0), Status.RUNNING)
+    ]
+    expect_statuses(harness, swing * 4)  # 0.5 s behind at a time, four times
+    fresh = _harness(passed_for_s=0.0)  # never ahead in this leg: it has not been passed
+    expect_statuses(fresh, [(_sensors(heading_deg=180.0), Status.RUNNING)] * 20)
+    assert harness.events_named("road_passed_target") == fresh.events_named("road_passed_target") == []
+
+
+def test_a_road_search_turn_is_not_a_pass() -> None:
+    harness = _harness(search_s=4.0, passed_for_s=0.0)
+    expect_statuses(harness, [(_sensors(road_columns=slice(0, 60)), Status.RUNNING)] * 10)
+    expect_statuses(harness, [(_sensors(road=False), Status.RUNNING)] * 2)  # the hold ends, a search starts
+    assert len(harness.events_named("road_search")) == 1
+    expect_statuses(harness, [(_sensors(heading_deg=180.0, road=False), Status.RUNNING)] * 20)
+    assert "searching" in harness.root.feedback_message
+    assert harness.events_named("road_passed_target") == []
+
+
+def test_passing_can_be_switched_off() -> None:
+    harness = _harness(passed_angle_deg=180.0, passed_for_s=0.0)
+    expect_statuses(harness, [(_sensors(heading_deg=0.0), Status.RUNNING)] * 3)
+    expect_statuses(harness, [(_sensors(heading_deg=179.0), Status.RUNNING)] * 20)
+    assert harness.events_named("road_passed_target") == []

@@ -2,8 +2,9 @@
 # Aldrich Park loop with road following (DESIGN.md §8), high serotonin as in the paper's Aldrich runs.
 # Route: 'aldrich_road_following' of world 'aldrich' (bt_nav/worlds/waypoints.csv, copied from reference/waypoints.csv).
 # The drive slot tries FollowSidewalk (camera + segmenter + DQN, still heading for the waypoint) first; in
-# shortcut mode, or with no road in view after a search, it fails and GoToWaypoint drives the direct GPS
-# bearing (until the next arrival, or until the road comes back into view).
+# shortcut mode, with no road in view after a search, or once the path has led past the waypoint, it
+# fails and GoToWaypoint drives the direct GPS bearing (until the next arrival, or until the road comes
+# back into view).
 mission:
   name: aldrich_road_following
   description: "Aldrich Park loop, road following on the sidewalks with GPS-bearing shortcuts, high serotonin."
@@ -48,6 +49,8 @@ tree:
                     margin: 1.0          # Q-value margin of the tie-break toward the waypoint
                     max_frame_age_s: 2.0
                     search_s: 4.0        # on losing the road, turn toward where it was seen for up to 4 s
+                    passed_angle_deg: 90.0  # the path led past the waypoint (behind for 1 s): go direct
+                    passed_for_s: 1.0
                     learn: false         # true: keep learning online during the mission (the paper's way)
                     throttle: fast       # as go_to_waypoint: the lab's app drove move(forward_fast)
                   - type: go_to_waypoint

@@ -7,7 +7,11 @@ expected turn best matches the bearing to the current waypoint; the action is th
 bearing (the lab's skip switch); reaching a waypoint returns the mission to route mode, and road
 following takes over again. When the road leaves the view while the policy is driving on it, the
 robot first turns toward the side where it last saw the road, for up to `search_s`, before handing
-over: a robot that drifted off a path edge gets back on it instead of crossing the grass.
+over: a robot that drifted off a path edge gets back on it instead of crossing the grass. When the
+road has led past the waypoint with no arrival fix (the target, once ahead, stays `passed_angle_deg`
+or more off the heading for `passed_for_s`), it hands the rest of that leg to the direct GPS
+bearing: where the GPS error is large a fix inside the arrival radius may never come from the
+path, while driving toward the measured bearing still brings one.
 
 ```
 Drive (selector, reactive)
@@ -28,7 +32,7 @@ from py_trees.common import Status
 
 from bt_nav.behaviours.base import NavBehaviour
 from bt_nav.behaviours.go_to_waypoint import GoToWaypoint
-from bt_nav.behaviours.navigation import TargetTracker, approach_target
+from bt_nav.behaviours.navigation import Approach, TargetTracker, approach_target
 from bt_nav.blackboard import keys
 from bt_nav.blackboard.command import PulseMap
 from bt_nav.blackboard.mission import MissionState
@@ -47,6 +51,8 @@ from bt_nav.policies.segmentation import Mask, Segmenter, load_segmenter
 from bt_nav.tree import create_mission_tree
 
 Behaviour = py_trees.behaviour.Behaviour
+Leg = tuple[int, float]
+"""A mission leg: the target's route index and the clock time it became the target."""
 ONLINE_ON_ROAD_REWARD = 1.0
 """Online reward per decision while the road mask covers the robot's path (as in the env)."""
 ONLINE_OFF_ROAD_PENALTY = -10.0
@@ -82,6 +88,10 @@ class FollowSidewalk(NavBehaviour):
         min_road_fraction: Share of the downsampled mask that must be road for the policy to drive.
         search_s: Clock seconds to turn toward the last-seen road after losing it while driving on
             it (0: hand over at once); every new frame is checked, and the policy resumes on road.
+        passed_angle_deg: A target that was ahead earlier in the leg and has stayed this far off the
+            true heading for `passed_for_s` has been passed: road following declines for the rest of
+            that leg, and the selector's next child drives the direct bearing (180: never).
+        passed_for_s: Clock seconds the target must stay that far off the heading (0: at once).
         learn: Learn online: explore epsilon-greedily and update the DQN after every decision, with
             the reward read from the segmented mask under the robot's path.
         throttle: Which named throttle pulse to drive at (`slow` or `fast`; `fast` as the lab's app and
@@ -90,7 +100,7 @@ class FollowSidewalk(NavBehaviour):
 
     Raises:
         ConfigError: For a non-positive radius, age or hold time, a negative margin or search
-            time, or a road fraction outside [0, 1].
+            or passed time, a road fraction outside [0, 1], or a passed angle outside (0, 180].
     """
 
     def __init__(
@@ -107,6 +117,8 @@ class FollowSidewalk(NavBehaviour):
         margin: float = 1.0,
         min_road_fraction: float = 0.05,
         search_s: float = 4.0,
+        passed_angle_deg: float = 90.0,
+        passed_for_s: float = 1.0,
         learn: bool = False,
         throttle: Literal["slow", "fast"] = "fast",
         pulses: PulseMap | None = None,
@@ -120,11 +132,14 @@ class FollowSidewalk(NavBehaviour):
         ):
             if not value > 0.0:
                 raise ConfigError(f"Expected `{field}` > 0, actually: {value}")
-        for field, value in (("margin", margin), ("search_s", search_s)):
+        for field, value in (("margin", margin), ("search_s", search_s), ("passed_for_s", passed_for_s)):
             if value < 0.0:
                 raise ConfigError(f"Expected `{field}` >= 0, actually: {value}")
         if not 0.0 <= min_road_fraction <= 1.0:
             raise ConfigError(f"Expected `min_road_fraction` in [0, 1], actually: {min_road_fraction}")
+        if not 0.0 < passed_angle_deg <= 180.0:
+            raise ConfigError(f"Expected `passed_angle_deg` in (0, 180], actually: {passed_angle_deg}")
+        self.passed_angle_deg, self.passed_for_s = passed_angle_deg, passed_for_s
         self.min_road_fraction, self.search_s = min_road_fraction, search_s
         self.agent, self.segmenter = agent, segmenter
         self.dqn_path = dqn_path or shipped_model("dqn.pt")
@@ -142,6 +157,9 @@ class FollowSidewalk(NavBehaviour):
         self._search_until_s: float | None = None
         self._segmented: tuple[float, Mask] | None = None
         self._road_side = 1
+        self._leg_ahead: Leg | None = None
+        self._leg_passed: Leg | None = None
+        self._behind_since_s: float | None = None
         self._stack: MaskStack | None = None
         self._last_obs: FloatArray | None = None
         self.reads(keys.CAMERA, keys.GPS, keys.HEADING, keys.MISSION)
@@ -173,6 +191,8 @@ class FollowSidewalk(NavBehaviour):
         mission: MissionState = self.board.get(keys.MISSION)
         frame = self._fresh_frame()
         refusal = self._refusal(mission, frame)
+        if refusal is None and _leg(mission) == self._leg_passed:
+            refusal = "road led past the target: direct GPS bearing"
         if refusal is None and self.now() < self._no_road_until_s:
             refusal = "no road in view"
         if refusal is not None or frame is None:
@@ -182,6 +202,10 @@ class FollowSidewalk(NavBehaviour):
         if isinstance(leg, Status):
             return leg
         turn = leg.turn_deg
+        if self._led_past(mission, leg):
+            self.action, self._search_until_s = None, None
+            self.feedback_message = f"road led past {leg.target.name}: direct GPS bearing"
+            return Status.FAILURE
         if self._search_until_s is not None and not self._road_found(frame):
             return self._search()
         if self.action is None or self.now() >= self._hold_until_s:
@@ -198,6 +222,27 @@ class FollowSidewalk(NavBehaviour):
     def terminate(self, new_status: Status) -> None:
         """Drop the held action and any search, so the next activation decides at once."""
         self.action, self._search_until_s = None, None
+
+    def _led_past(self, mission: MissionState, leg: Approach) -> bool:
+        """Whether the target, ahead earlier in this leg, has stayed `passed_angle_deg` or more off heading.
+
+        It must stay so for `passed_for_s`, so that a swing of the heading at a corner does not count,
+        nor does the deliberate turn of a road search.
+        """
+        this_leg = _leg(mission)
+        ahead = abs(leg.turn_deg) < self.passed_angle_deg
+        if ahead:
+            self._leg_ahead = this_leg
+        if ahead or self._leg_ahead != this_leg or self._search_until_s is not None:
+            self._behind_since_s = None
+            return False
+        if self._behind_since_s is None:
+            self._behind_since_s = self.now()
+        if self.now() - self._behind_since_s < self.passed_for_s:
+            return False
+        self._leg_passed = this_leg
+        self.emit("road_passed_target", target=leg.target.name, distance_m=round(leg.located.distance_m, 1))
+        return True
 
     def _lost_road(self) -> Status:
         """Search for the road if the policy was just driving on it; otherwise hand over."""
@@ -290,6 +335,11 @@ class FollowSidewalk(NavBehaviour):
             if agent.rng.random() < agent.epsilon:
                 return int(agent.rng.integers(agent.config.n_actions))
         return choose_toward(agent.q_values(obs), turn_deg, self.margin, agent.config)
+
+
+def _leg(mission: MissionState) -> Leg:
+    """Which leg the mission is on: the target's index and when it became the target."""
+    return mission.target_index, mission.target_set_time_s
 
 
 def create_road_following_tree(

@@ -206,6 +206,15 @@ class FollowSidewalkParams(Params):
     search_s: float = Field(
         4.0, ge=0.0, description="Seconds to turn toward the road after losing it (0: hand over at once)."
     )
+    passed_angle_deg: float = Field(
+        90.0,
+        gt=0.0,
+        le=180.0,
+        description="A target this far off heading after being ahead has been passed (180: never).",
+    )
+    passed_for_s: float = Field(
+        1.0, ge=0.0, description="Seconds the target must stay that far off before the leg goes direct."
+    )
     learn: bool = Field(False, description="Learn online from the segmented mask under the robot.")
     throttle: Literal["slow", "fast"] = Field(
         "fast", description="Named throttle pulse to drive at (fast: as go_to_waypoint and the lab's app)."
@@ -336,6 +345,8 @@ def _build_follow(p: FollowSidewalkParams, name: str, _: Sequence[Behaviour], ct
         margin=p.margin,
         min_road_fraction=p.min_road_fraction,
         search_s=p.search_s,
+        passed_angle_deg=p.passed_angle_deg,
+        passed_for_s=p.passed_for_s,
         learn=p.learn,
         throttle=p.throttle,
         pulses=ctx.pulses,
