@@ -47,6 +47,8 @@ def test_each_road_trial_is_compared_with_the_shortcut_trial_of_its_seed() -> No
     assert comparison.energy_ratio.mean == pytest.approx((600 + 650 + 700) / (3 * 700))
     assert comparison.energy_ratio.n == 3
     assert comparison.every_waypoint.mean == pytest.approx(1 / 3)
+    assert comparison.shortcut_every_waypoint.mean == pytest.approx(1.0)
+    assert comparison.extra_waypoints.mean == pytest.approx(-1 / 3)  # the road trial that skipped
 
 
 def test_the_report_shows_the_ratios_and_says_which_way_the_trade_off_goes() -> None:
@@ -57,5 +59,7 @@ def test_the_report_shows_the_ratios_and_says_which_way_the_trade_off_goes() -> 
     assert rows["course time, road / shortcut"].value.startswith(f"{820 / 730:.3f}")
     assert rows["energy, road / shortcut"].value.startswith(f"{1950 / 2100:.3f}")
     assert rows["trials reaching every waypoint"].value.startswith("0.33")
+    assert "shortcut runs, same seeds: 1.00" in rows["trials reaching every waypoint"].value
+    assert rows["waypoints reached per trial, road - shortcut"].value.startswith("-0.33")
     finding = discussion(summaries, {}, comparison)
     assert "took longer" in finding and "used less energy" in finding

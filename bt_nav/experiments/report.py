@@ -21,6 +21,7 @@ from bt_nav.experiments.stats import poisson_exact_ci
 from bt_nav.experiments.summary import EARLIEST_QUIT_SHARE, ConditionSummary, RoadComparison
 
 NOT_AVAILABLE = "not available"
+WAYPOINTS_ROAD_MINUS_SHORTCUT = "waypoints reached per trial, road - shortcut"
 SKIP_TIME_TOLERANCE_S = 3.0
 """The issue's bar: the mean time before a skip within this many seconds of the paper's."""
 PAPER_SKIP_TIME_S = {ENCINITAS_LOW.key: 68.0, ENCINITAS_HIGH.key: 97.0, ALDRICH_HIGH.key: 98.0}
@@ -121,6 +122,7 @@ def _road_rows(summary: ConditionSummary | None, versus: RoadComparison | None) 
             ReportRow(title, "course time (s)", f"{PAPER_ROAD_COURSE_S:.0f} (6:40)", NOT_AVAILABLE, ""),
             ReportRow(title, "course time, road / shortcut", paper_ratio, NOT_AVAILABLE, ""),
             ReportRow(title, "trials reaching every waypoint", "all (1 of 1)", NOT_AVAILABLE, ""),
+            ReportRow(title, WAYPOINTS_ROAD_MINUS_SHORTCUT, "above 0 (more waypoints)", NOT_AVAILABLE, ""),
             ReportRow(title, "energy, road / shortcut", "below 1 (less energy)", NOT_AVAILABLE, ""),
         ]
     n_trials = f"{summary.trials} trials"
@@ -138,7 +140,12 @@ def _road_rows(summary: ConditionSummary | None, versus: RoadComparison | None) 
         ),
         ReportRow(
             title, "trials reaching every waypoint", "all (1 of 1)",
-            f"{versus.every_waypoint.text(2)}; {reached}", n_trials,
+            f"{versus.every_waypoint.text(2)} (shortcut runs, same seeds: "
+            f"{versus.shortcut_every_waypoint.text(2)}); {reached}", f"{versus.every_waypoint.n} seed pairs",
+        ),
+        ReportRow(
+            title, WAYPOINTS_ROAD_MINUS_SHORTCUT, "above 0 (more waypoints)", versus.extra_waypoints.text(2),
+            f"{versus.extra_waypoints.n} seed pairs",
         ),
         ReportRow(
             title, "energy, road / shortcut", "below 1 (less energy)", versus.energy_ratio.text(3),
@@ -266,7 +273,9 @@ def _road_finding(versus: RoadComparison) -> str:
         f"- {ALDRICH_ROAD.title}: on the same seeds as the shortcut runs it took {slower} "
         f"({versus.time_ratio.text(3)} times the course time; paper 1.108) and used {energy} energy "
         f"({versus.energy_ratio.text(3)} times; paper: less); {versus.every_waypoint.text(2)} of its trials "
-        "reached every waypoint (paper: its one trial did)."
+        f"reached every waypoint against {versus.shortcut_every_waypoint.text(2)} of the shortcut runs, "
+        f"{versus.extra_waypoints.text(2)} waypoints per trial more (paper: its one trial reached every "
+        "waypoint, and more than the shortcut runs, which all skipped)."
     )
 
 

@@ -182,11 +182,16 @@ class RoadComparison:
         time_ratio: Course time, road / shortcut (ratio of means over pairs where both completed).
         energy_ratio: Energy, road / shortcut (ratio of means over all pairs).
         every_waypoint: Share of road-following trials that reached every waypoint (no skip).
+        shortcut_every_waypoint: The same share for the paired shortcut trials.
+        extra_waypoints: Waypoints reached per trial, road minus shortcut, mean over pairs (the
+            paper: road following "reached more waypoints").
     """
 
     time_ratio: Estimate
     energy_ratio: Estimate
     every_waypoint: Estimate
+    shortcut_every_waypoint: Estimate
+    extra_waypoints: Estimate
 
 
 def compare_road(road: Sequence[TrialOutcome], shortcut: Sequence[TrialOutcome]) -> RoadComparison:
@@ -197,8 +202,15 @@ def compare_road(road: Sequence[TrialOutcome], shortcut: Sequence[TrialOutcome])
     return RoadComparison(
         time_ratio=_paired_ratio([r.elapsed_s for r, _ in timed], [s.elapsed_s for _, s in timed]),
         energy_ratio=_paired_ratio([r.energy_j for r, _ in pairs], [s.energy_j for _, s in pairs]),
-        every_waypoint=mean_ci([float(o.complete and o.skips == 0) for o in road]),
+        every_waypoint=mean_ci([_every_waypoint(r) for r, _ in pairs]),
+        shortcut_every_waypoint=mean_ci([_every_waypoint(s) for _, s in pairs]),
+        extra_waypoints=mean_ci([float(r.reached - s.reached) for r, s in pairs]),
     )
+
+
+def _every_waypoint(outcome: TrialOutcome) -> float:
+    """1.0 for a trial that completed without skipping any waypoint, else 0.0."""
+    return float(outcome.complete and outcome.skips == 0)
 
 
 def _paired_ratio(numerator: Sequence[float], denominator: Sequence[float]) -> Estimate:
