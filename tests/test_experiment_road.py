@@ -63,3 +63,4 @@ def test_the_report_shows_the_ratios_and_says_which_way_the_trade_off_goes() -> 
     assert rows["waypoints reached per trial, road - shortcut"].value.startswith("-0.33")
     finding = discussion(summaries, {}, comparison)
     assert "took longer" in finding and "used less energy" in finding
+    assert "reached fewer waypoints per trial" in finding

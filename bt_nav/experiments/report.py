@@ -269,13 +269,14 @@ def _aldrich_finding(summary: ConditionSummary) -> str:
 def _road_finding(versus: RoadComparison) -> str:
     slower = "longer" if versus.time_ratio.mean > 1 else "shorter"
     energy = "less" if versus.energy_ratio.mean < 1 else "more"
+    extra = "more" if versus.extra_waypoints.mean > 0 else "fewer"
     return (
         f"- {ALDRICH_ROAD.title}: on the same seeds as the shortcut runs it took {slower} "
         f"({versus.time_ratio.text(3)} times the course time; paper 1.108) and used {energy} energy "
         f"({versus.energy_ratio.text(3)} times; paper: less); {versus.every_waypoint.text(2)} of its trials "
-        f"reached every waypoint against {versus.shortcut_every_waypoint.text(2)} of the shortcut runs, "
-        f"{versus.extra_waypoints.text(2)} waypoints per trial more (paper: its one trial reached every "
-        "waypoint, and more than the shortcut runs, which all skipped)."
+        f"reached every waypoint against {versus.shortcut_every_waypoint.text(2)} of the shortcut runs: "
+        f"it reached {extra} waypoints per trial (road - shortcut {versus.extra_waypoints.text(2)}; "
+        "paper: its one trial reached every waypoint, more than the shortcut runs, which all skipped)."
     )
 
 
