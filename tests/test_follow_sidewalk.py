@@ -298,6 +298,7 @@ def test_once_the_road_leads_past_the_target_the_rest_of_the_leg_goes_direct() -
         _sensors(distance_m=25.0, heading_deg=0.0)(harness)
         harness.tick()
         assert harness.command.source == "GoToWaypoint"
+    assert follow.feedback_message == "road led past WP1: direct GPS bearing"
     _sensors(distance_m=10.0, heading_deg=0.0)(harness)  # arrival at WP1: the next leg follows the road
     harness.tick()
     assert harness.mission.target_index == 1

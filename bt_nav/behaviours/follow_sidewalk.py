@@ -191,8 +191,8 @@ class FollowSidewalk(NavBehaviour):
         mission: MissionState = self.board.get(keys.MISSION)
         frame = self._fresh_frame()
         refusal = self._refusal(mission, frame)
-        if refusal is None and _leg(mission) == self._leg_passed:
-            refusal = "road led past the target: direct GPS bearing"
+        if refusal is None and mission.target is not None and _leg(mission) == self._leg_passed:
+            refusal = f"road led past {mission.target.name}: direct GPS bearing"
         if refusal is None and self.now() < self._no_road_until_s:
             refusal = "no road in view"
         if refusal is not None or frame is None:
