@@ -35,7 +35,7 @@ from bt_nav.behaviours.go_to_waypoint import GoToWaypoint
 from bt_nav.behaviours.navigation import Approach, TargetTracker, approach_target
 from bt_nav.blackboard import keys
 from bt_nav.blackboard.command import PulseMap
-from bt_nav.blackboard.mission import MissionState
+from bt_nav.blackboard.mission import Leg, MissionState
 from bt_nav.blackboard.sensors import CameraFrame
 from bt_nav.errors import ConfigError
 from bt_nav.patience import PatienceModel
@@ -51,8 +51,6 @@ from bt_nav.policies.segmentation import Mask, Segmenter, load_segmenter
 from bt_nav.tree import create_mission_tree
 
 Behaviour = py_trees.behaviour.Behaviour
-Leg = tuple[int, float]
-"""A mission leg: the target's route index and the clock time it became the target."""
 ONLINE_ON_ROAD_REWARD = 1.0
 """Online reward per decision while the road mask covers the robot's path (as in the env)."""
 ONLINE_OFF_ROAD_PENALTY = -10.0
@@ -191,8 +189,8 @@ class FollowSidewalk(NavBehaviour):
         mission: MissionState = self.board.get(keys.MISSION)
         frame = self._fresh_frame()
         refusal = self._refusal(mission, frame)
-        if refusal is None and mission.target is not None and _leg(mission) == self._leg_passed:
-            refusal = f"road led past {mission.target.name}: direct GPS bearing"
+        if refusal is None and mission.target is not None and mission.leg == self._leg_passed:
+            refusal = _led_past_message(mission.target.name)
         if refusal is None and self.now() < self._no_road_until_s:
             refusal = "no road in view"
         if refusal is not None or frame is None:
@@ -203,8 +201,7 @@ class FollowSidewalk(NavBehaviour):
             return leg
         turn = leg.turn_deg
         if self._led_past(mission, leg):
-            self.action, self._search_until_s = None, None
-            self.feedback_message = f"road led past {leg.target.name}: direct GPS bearing"
+            self.feedback_message = _led_past_message(leg.target.name)
             return Status.FAILURE
         if self._search_until_s is not None and not self._road_found(frame):
             return self._search()
@@ -229,7 +226,7 @@ class FollowSidewalk(NavBehaviour):
         It must stay so for `passed_for_s`, so that a swing of the heading at a corner does not count,
         nor does the deliberate turn of a road search.
         """
-        this_leg = _leg(mission)
+        this_leg = mission.leg
         ahead = abs(leg.turn_deg) < self.passed_angle_deg
         if ahead:
             self._leg_ahead = this_leg
@@ -337,9 +334,8 @@ class FollowSidewalk(NavBehaviour):
         return choose_toward(agent.q_values(obs), turn_deg, self.margin, agent.config)
 
 
-def _leg(mission: MissionState) -> Leg:
-    """Which leg the mission is on: the target's index and when it became the target."""
-    return mission.target_index, mission.target_set_time_s
+def _led_past_message(target_name: str) -> str:
+    return f"road led past {target_name}: direct GPS bearing"
 
 
 def create_road_following_tree(

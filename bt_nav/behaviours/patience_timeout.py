@@ -10,7 +10,7 @@ from py_trees.common import Access, Status
 from bt_nav.behaviours.base import take_clock, take_streams
 from bt_nav.blackboard import keys
 from bt_nav.blackboard.events import EventLog
-from bt_nav.blackboard.mission import MissionState
+from bt_nav.blackboard.mission import Leg, MissionState
 from bt_nav.clock import Clock
 from bt_nav.errors import ConfigError
 from bt_nav.patience import PatienceDecision, PatienceModel
@@ -41,7 +41,7 @@ class PatienceTimeout(py_trees.decorators.Decorator):
         self.board.register_key(keys.PATIENCE, access=Access.WRITE)
         self.clock: Clock | None = None
         self.decision: PatienceDecision | None = None
-        self._target_key: tuple[int, float] | None = None
+        self._target_key: Leg | None = None
         self.feedback_message = "not yet ticked"
 
     def setup(self, **kwargs: Any) -> None:
@@ -71,9 +71,8 @@ class PatienceTimeout(py_trees.decorators.Decorator):
     def _follow_target(self, mission: MissionState) -> None:
         """Restart the decision when the target changes (the clock restarts on arrival and on skip)."""
         assert self.decision is not None
-        target_key = (mission.target_index, mission.target_set_time_s)
-        if target_key != self._target_key:
-            self._target_key = target_key
+        if mission.leg != self._target_key:
+            self._target_key = mission.leg
             self.decision.reset()
             self.board.set(keys.PATIENCE, self.decision)
 

@@ -61,6 +61,8 @@ class WaypointRecord:
 
 
 Mode = Literal["route", "shortcut"]
+Leg = tuple[int, float]
+"""A mission leg: the target's route index and the clock time it became the target."""
 
 
 @dataclass(slots=True)
@@ -105,6 +107,11 @@ class MissionState:
     def target(self) -> Waypoint | None:
         """The current target waypoint (None once complete)."""
         return None if self.complete else self.route[self.target_index]
+
+    @property
+    def leg(self) -> Leg:
+        """Which leg the mission is on; it changes on every arrival and skip, even back to an index."""
+        return self.target_index, self.target_set_time_s
 
     @property
     def is_final_target(self) -> bool:
