@@ -466,10 +466,11 @@ class IoioBoard:
             log.error("%s", write_error)
 
     def _on_link_lost(self, reason: str) -> None:
-        if self._state is LinkState.LOST:
-            return
-        self._set_state(LinkState.LOST)
-        self._failsafe(f"link lost: {reason}", send=False)
+        with self._command_lock:  # neutral before LOST shows, and no command slips in between
+            if self._state is LinkState.LOST:
+                return
+            self._failsafe(f"link lost: {reason}", send=False)
+            self._set_state(LinkState.LOST)
 
     def _drop_port(self) -> None:
         port, self._serial = self._serial, None
@@ -489,22 +490,23 @@ class IoioBoard:
     # --- failsafe ----------------------------------------------------------------------------
 
     def _failsafe(self, reason: str, send: bool) -> None:
+        """Go neutral, logging the stop before the neutral pulses leave so the log never lags the wheels."""
         with self._command_lock:
             neutral = (PULSE_NEUTRAL_US, PULSE_NEUTRAL_US)
             was_moving = self._commanded != neutral
             self._commanded = neutral
+            log.warning(
+                "%s: stop (%s): throttle and steering at %d µs%s",
+                self.port,
+                reason,
+                PULSE_NEUTRAL_US,
+                "" if was_moving else " (already neutral)",
+            )
             if send:
                 try:
                     self._write(self._pulse_bytes(neutral))
                 except DriverError as error:
                     log.error("%s", error)
-        log.warning(
-            "%s: stop (%s): throttle and steering at %d µs%s",
-            self.port,
-            reason,
-            PULSE_NEUTRAL_US,
-            "" if was_moving else " (already neutral)",
-        )
 
     def _supervise(self) -> None:
         tick_s = min(0.02, self._config.watchdog_timeout_s / 10)

@@ -108,6 +108,7 @@ class FakeIoioBoard:
         self._analog_counts: dict[int, int] = {}
         self._parser = proto.HostCommandParser()
         self._master: int | None = None
+        self._held_slave: int | None = None
         self._port = ""
         self._connected = False
         self._greet_at_s: float | None = None
@@ -144,10 +145,20 @@ class FakeIoioBoard:
         self._stop.set()
         if self._thread is not None:
             self._thread.join()
+        if self._held_slave is not None:
+            os.close(self._held_slave)
+            self._held_slave = None
 
     def drop_link(self) -> None:
-        """Cut the link for good, as a Bluetooth drop or a pulled cable would."""
-        self.stop()
+        """Cut the link for good, as a Bluetooth drop or a pulled cable would.
+
+        The port's path disappears, as /dev/rfcomm0 does; until `stop()` the fake holds its pty number,
+        so a reconnecting host cannot reach another test's board that got the number next.
+        """
+        self._held_slave = os.open(self._port, os.O_RDWR | os.O_NOCTTY)
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join()
 
     def reset_board(self) -> None:
         """Reset the board (brown-out, reset button): pulses stop and a new session starts."""
