@@ -1,6 +1,5 @@
-"""The forward camera: its road mask matches the world's raster geometry, and it is fast."""
+"""The forward camera: its road mask matches the world's raster geometry (speed: benchmarks/camera.py)."""
 
-import time
 from pathlib import Path
 
 import numpy as np
@@ -63,14 +62,3 @@ def test_frames_vary_but_repeat_per_seed(straight: World) -> None:
     assert not np.array_equal(a, b)
     road, grass = a[100][70:90].mean(), a[30][:10].mean()
     assert road != grass
-
-
-def test_render_is_fast() -> None:
-    camera = Camera(load_world("aldrich"), seed=0)
-    pose = Pose(-9.2, -38.9, 147.0)
-    camera.render(pose)
-    start = time.perf_counter()
-    for _ in range(100):
-        camera.render(pose)
-    per_frame_ms = (time.perf_counter() - start) * 10.0
-    assert per_frame_ms < 5.0  # ~1 ms on one core; generous for loaded CI machines

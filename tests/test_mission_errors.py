@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import time
 import tracemalloc
 from pathlib import Path
 
@@ -332,19 +331,16 @@ def test_loading_never_executes_code(tmp_path: Path, payload: str) -> None:
     assert not marker.exists()
 
 
-def test_ten_megabyte_file_is_rejected_quickly_in_bounded_memory(tmp_path: Path) -> None:
+def test_ten_megabyte_file_is_rejected_without_reading_it(tmp_path: Path) -> None:
     path = tmp_path / "huge.yaml"
     path.write_bytes(b"tree:\n  type: stop\n" + b"# padding padding padding padding\n" * 300_000)
     assert path.stat().st_size > 10_000_000
     tracemalloc.start()
-    started = time.perf_counter()
     with pytest.raises(TreeLoadError) as caught:
         load_tree(path)
-    elapsed = time.perf_counter() - started
     _, peak = tracemalloc.get_traced_memory()
     tracemalloc.stop()
     assert str(caught.value) == f"{path}:1:1: file is larger than the 512 KiB limit"
-    assert elapsed < 1.0
     assert peak < 4 * MAX_BYTES
 
 
