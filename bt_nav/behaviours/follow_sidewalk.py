@@ -252,8 +252,7 @@ class FollowSidewalk(NavBehaviour):
     def _search(self) -> Status:
         """Turn sharply toward the last-seen road until the search time runs out, then hand over."""
         if self._search_until_s is None or self.now() >= self._search_until_s:
-            self.action, self._search_until_s = None, None
-            return self._hand_over()
+            return self._hand_over()  # terminate() drops the action and the search
         steering = self._agent().config.steering_us
         self.command(self.throttle_us, steering[0] if self._road_side < 0 else steering[-1])
         self.feedback_message = f"searching for the road to the {self._side_name()}"
