@@ -567,8 +567,8 @@ class PhoneBridge:
                 return
 
     def _reject(self, peer: str, reason: str) -> None:
-        self.errors += 1
         log.error("phone bridge: dropped %s: %s", peer, reason)
+        self.errors += 1  # after the log, so a reader that sees the count also finds the entry
 
     def _accept(self, message: BridgeMessage, authenticated: bool) -> bool:
         if isinstance(message, BridgeHello):
