@@ -142,9 +142,7 @@ class FakeIoioBoard:
 
     def stop(self) -> None:
         """Stop playing and close the pty (the host sees the link drop)."""
-        self._stop.set()
-        if self._thread is not None:
-            self._thread.join()
+        self._stop_playing()
         if self._held_slave is not None:
             os.close(self._held_slave)
             self._held_slave = None
@@ -156,6 +154,9 @@ class FakeIoioBoard:
         so a reconnecting host cannot reach another test's board that got the number next.
         """
         self._held_slave = os.open(self._port, os.O_RDWR | os.O_NOCTTY)
+        self._stop_playing()
+
+    def _stop_playing(self) -> None:
         self._stop.set()
         if self._thread is not None:
             self._thread.join()
