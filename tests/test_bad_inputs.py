@@ -130,7 +130,7 @@ CASES: dict[str, Case] = {
     ),
     "world_bad_date": Case(
         RUN_WITH_WORLD,
-        f"{WORLD_YAML}:6:7: `date`: Input should be a valid date or datetime, month value is outside"
+        f"{WORLD_YAML}:6:7: 'date': Input should be a valid date or datetime, month value is outside"
         " expected range of 1-12, actually: '2025-13-45'",
     ),
     "world_fine_raster": Case(
@@ -140,7 +140,8 @@ CASES: dict[str, Case] = {
     ),
     "world_far_obstacle": Case(
         RUN_WITH_WORLD,
-        f"{WORLD_GEOJSON}:5:104: feature 3: position (lat -33.856800, lon 151.215300) is 12,108 km from"
+        f"{WORLD_GEOJSON}:5:119: 'features[3].geometry.coordinates': position (lat -33.856800,"
+        " lon 151.215300) is 12,108 km from"
         " the world's reference point; a world reaches at most 5 km from it",
     ),
     "world_duplicate_key": Case(
@@ -148,16 +149,33 @@ CASES: dict[str, Case] = {
     ),
     "world_not_finite": Case(
         RUN_WITH_WORLD,
-        f"{WORLD_YAML}:12:34: `elevation.base_m`: Input should be a finite number, actually: nan",
+        f"{WORLD_YAML}:12:34: 'elevation.base_m': Input should be a finite number, actually: nan",
     ),
     "world_huge_index": Case(
         RUN_WITH_WORLD,
-        f"{WORLD_GEOJSON}:4:73: feature 2: 'index' must be an integer in [0, 9999], actually: 99999999",
+        f"{WORLD_GEOJSON}:4:82: 'features[2].properties.index': Input should be less than 10000,"
+        " actually: 99999999",
     ),
     "world_too_many_terrain_classes": Case(
         RUN_WITH_WORLD,
-        f"{WORLD_YAML}:10:3: `terrain_classes`: Dictionary should have at most 256 items after validation,"
+        f"{WORLD_YAML}:10:3: 'terrain_classes': Dictionary should have at most 256 items after validation,"
         " not more",
+    ),
+    "world_geojson_geometry_type": Case(
+        RUN_WITH_WORLD,
+        f"{WORLD_GEOJSON}:2:94: 'features[0].geometry.type': unknown type 'MultiLineString' (did you mean"
+        " 'LineString'?); known: 'Point', 'LineString', 'Polygon'",
+    ),
+    "world_geojson_missing_property": Case(
+        RUN_WITH_WORLD, f"{WORLD_GEOJSON}:2:35: missing required key 'features[0].properties.width_m'"
+    ),
+    "world_geojson_coordinate_arity": Case(
+        RUN_WITH_WORLD,
+        f"{WORLD_GEOJSON}:4:131: 'features[2].geometry.coordinates': List should have at least 2 items"
+        " after validation, not 1",
+    ),
+    "world_geojson_duplicate_key": Case(
+        RUN_WITH_WORLD, f"{WORLD_GEOJSON}:3:85: duplicate key 'route' (first at line 3, column 56)"
     ),
     "world_sparse_5_gb": Case(
         RUN_WITH_WORLD,

@@ -15,30 +15,36 @@ CASES = {
         " (while parsing a block mapping)",
     ],
     "bad_yaml_schema": [
-        "world.yaml:8:31: `terrain_classes.grass.rolling_resistance`: Input should be greater than"
+        "world.yaml:8:31: 'terrain_classes.grass.rolling_resistance': Input should be greater than"
         " or equal to 0, actually: -0.08",
-        "world.yaml:9:56: `terrain_classes.sidewalk.max_speed_mps`: Input should be a valid number,"
+        "world.yaml:9:56: 'terrain_classes.sidewalk.max_speed_mps': Input should be a valid number,"
         " unable to parse string as a number, actually: 'fast'",
-        "world.yaml:11:54: `gps.colour`: Extra inputs are not permitted",
-        "world.yaml:14:9: `starts.line.heading_deg`: Field required",
+        "world.yaml:11:54: unknown key 'gps.colour'; known: 'sigma_m', 'tau_s', 'white_sigma_m',"
+        " 'dropout_rate_hz', 'hold_prob'",
+        "world.yaml:14:9: missing required key 'starts.line.heading_deg'",
     ],
     "bad_yaml_names": [
-        "world.yaml:4:18: `default_terrain`: unknown terrain class 'gravel'; known: 'grass', 'sidewalk'",
+        "world.yaml:4:18: 'default_terrain': unknown terrain class 'gravel'; known: 'grass', 'sidewalk'",
     ],
     "bad_json_syntax": [
-        "world.geojson:3:2: invalid JSON: expected ',' or '}', found '\"'",
+        "world.geojson:3:2: invalid JSON: expecting ',' delimiter, found '\"'",
     ],
     "bad_features": [
-        "world.geojson:3:15: feature 0: kind 'sidewalk' needs a LineString geometry, actually: Polygon",
-        "world.geojson:4:36: feature 1: unknown kind 'fountain'; known: 'sidewalk', 'terrain',"
-        " 'obstacle', 'gps_zone', 'waypoint'",
-        "world.geojson:6:35: feature 2: missing property 'radius_m'",
-        "world.geojson:8:56: feature 3: 'width_m' must be a number in (0, 10000], actually: 'wide'",
-        "world.geojson:10:56: feature 4: 'width_m' must be a number in (0, 10000], actually: -2.0",
-        "world.geojson:12:55: feature 5: unknown terrain class 'lava'; known: 'grass', 'sidewalk'",
-        "world.geojson:16:88: feature 7: 'hold_prob' must be a number in [0, 1], actually: 1.5",
-        "world.geojson:17:34: feature 7: Polygon rings need at least 4 positions, the last equal"
-        " to the first",
+        "world.geojson:2:35: 'features[0].properties': kind 'sidewalk' needs a LineString geometry,"
+        " actually: Polygon",
+        "world.geojson:4:44: 'features[1].properties.kind': unknown kind 'fountain'; known: 'sidewalk',"
+        " 'terrain', 'obstacle', 'gps_zone', 'waypoint'",
+        "world.geojson:6:35: 'features[2].properties': a Point obstacle needs property 'radius_m'",
+        "world.geojson:8:67: 'features[3].properties.width_m': Input should be a valid number,"
+        " actually: 'wide'",
+        "world.geojson:10:67: 'features[4].properties.width_m': Input should be greater than 0,"
+        " actually: -2.0",
+        "world.geojson:12:66: 'features[5].properties.terrain': unknown terrain class 'lava';"
+        " known: 'grass', 'sidewalk'",
+        "world.geojson:16:101: 'features[7].properties.hold_prob': Input should be less than or equal"
+        " to 1, actually: 1.5",
+        "world.geojson:17:50: 'features[7].geometry.coordinates[0]': List should have at least 4 items"
+        " after validation, not 3",
     ],
 }
 

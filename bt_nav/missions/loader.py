@@ -16,7 +16,7 @@ import os
 import re
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, TypeVar, get_args
+from typing import Any, TypeVar
 
 import py_trees
 import yaml
@@ -32,6 +32,15 @@ from bt_nav.errors import (
     WorldLoadError,
     did_you_mean,
 )
+from bt_nav.missions.located_validation import (
+    DataPath,
+    Subject,
+    doc_path,
+    dotted,
+    item_problem,
+    short,
+    value_at,
+)
 from bt_nav.missions.registry import (
     SUBTREE,
     BlackboardRef,
@@ -42,7 +51,7 @@ from bt_nav.missions.registry import (
     default_registry,
 )
 from bt_nav.missions.schema import MissionHeader, NodeSpec, SubtreeHeader, WaypointSpec
-from bt_nav.missions.yaml_source import DataPath, SourceDocument, plain_value, read_source, yaml11_trap
+from bt_nav.missions.yaml_source import SourceDocument, plain_value, read_source, yaml11_trap
 from bt_nav.patience import PatienceModel
 
 Behaviour = py_trees.behaviour.Behaviour
@@ -253,7 +262,7 @@ class _Session:
             self.add(doc.location(()), f"Expected {_TOP_LEVEL}, actually: {_kind(doc.data)}")
             return None, None
         sections = {key: value for key, value in doc.data.items() if key != "tree"}
-        header = _validate(self, doc, header_model, sections, (), _Subject("key"))
+        header = _validate(self, doc, header_model, sections, (), Subject("key"))
         if "tree" not in doc.data:
             self.add(doc.location(()), "missing required key 'tree'")
             return header, None
@@ -280,111 +289,24 @@ def _kind(value: object) -> str:
 # pydantic errors -> located problems
 
 
-@dataclass(frozen=True)
-class _Subject:
-    """How messages name what was validated: "unknown {noun} 'x'{owner}" (owner: " for 'sequence'")."""
-
-    noun: str
-    owner: str = ""
-
-
 def _validate(
-    session: _Session, doc: SourceDocument, model: type[M], data: object, base: DataPath, subject: _Subject
+    session: _Session, doc: SourceDocument, model: type[M], data: object, base: DataPath, subject: Subject
 ) -> M | None:
     """Validate `data` (found at `base`) with `model`; add one located problem per error."""
     try:
         return model.model_validate(data)
     except ValidationError as error:
         for item in error.errors(include_url=False):
-            _pydantic_problem(session, doc, model, base, item, subject)
+            if isinstance(item.get("input"), BlackboardRef) and item["type"] != "extra_forbidden":
+                path = doc_path(doc.data, base, item["loc"], model)
+                name = dotted(path[len(base) :])
+                message = f"{subject.noun} '{name}'{subject.owner} does not take a blackboard reference"
+                session.add(doc.location(path), message)
+                continue
+            problem = item_problem(doc, model, base, item, subject)
+            if problem is not None:
+                session.problems.append(problem)
         return None
-
-
-def _pydantic_problem(
-    session: _Session,
-    doc: SourceDocument,
-    model: type[BaseModel],
-    base: DataPath,
-    item: Any,
-    subject: _Subject,
-) -> None:
-    path = _doc_path(doc.data, base, item["loc"])
-    if doc.is_flagged(path):
-        return
-    relative = path[len(base) :]
-    dotted = _dotted(relative)
-    kind, message = item["type"], str(item["msg"]).removeprefix("Value error, ")
-    noun, owner = subject.noun, subject.owner
-    if kind == "extra_forbidden":
-        known = _fields_at(model, relative[:-1])
-        hint = did_you_mean(str(relative[-1]), known) if known else ""
-        listing = ", ".join(f"'{name}'" for name in known) if known else "none"
-        session.add(doc.location(path, key=True), f"unknown {noun} '{dotted}'{owner}{hint}; known: {listing}")
-    elif kind == "missing":
-        session.add(doc.location(path[:-1]), f"missing required {noun} '{dotted}'{owner}")
-    elif isinstance(item.get("input"), BlackboardRef):
-        session.add(doc.location(path), f"{noun} '{dotted}'{owner} does not take a blackboard reference")
-    elif kind in ("value_error", "assertion_error") or kind in _TOO_LONG_OR_SHORT or not relative:
-        session.add(doc.location(path), message if not relative else f"'{dotted}': {message}")
-    else:
-        session.add(doc.location(path), f"'{dotted}': {message}, actually: {_short(item.get('input'))}")
-
-
-def _doc_path(data: object, base: DataPath, loc: tuple[str | int, ...]) -> DataPath:
-    """The document path of a pydantic error location, skipping union tags that are not in the data."""
-    path: list[str | int] = list(base)
-    current = _at(data, base)
-    for index, part in enumerate(loc):
-        present = isinstance(current, dict) and part in current
-        present = present or (
-            isinstance(current, list) and isinstance(part, int) and 0 <= part < len(current)
-        )
-        if present:
-            current = current[part]  # type: ignore[index]
-            path.append(part)
-        elif index == len(loc) - 1:
-            path.append(part)
-    return tuple(path)
-
-
-def _at(data: object, path: DataPath) -> object:
-    for part in path:
-        data = data[part]  # type: ignore[index]
-    return data
-
-
-def _dotted(path: DataPath) -> str:
-    text = ""
-    for part in path:
-        text += f"[{part}]" if isinstance(part, int) else (f".{part}" if text else str(part))
-    return text
-
-
-def _short(value: object) -> str:
-    text = repr(value)
-    return text if len(text) <= 40 else text[:37] + "..."
-
-
-def _fields_at(model: type[BaseModel], path: DataPath) -> list[str]:
-    """Field names of the (nested) model at `path`, for "did you mean" hints."""
-    current: type[BaseModel] | None = model
-    for part in path:
-        if isinstance(part, int):
-            continue
-        if current is None or part not in current.model_fields:
-            return []
-        current = _inner_model(current.model_fields[part].annotation)
-    return list(current.model_fields) if current is not None else []
-
-
-def _inner_model(annotation: object) -> type[BaseModel] | None:
-    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
-        return annotation
-    for argument in get_args(annotation):
-        found = _inner_model(argument)
-        if found is not None:
-            return found
-    return None
 
 
 # --------------------------------------------------------------------------------------------------
@@ -404,7 +326,7 @@ class _TreeWalker:
             self.session.add(self.doc.location(path, key=key), message)
 
     def node(self, path: DataPath) -> NodeSpec | None:
-        raw = _at(self.doc.data, path)
+        raw = value_at(self.doc.data, path)
         if not isinstance(raw, dict):
             self.problem(path, f"Expected a node (a mapping with `type`), actually: {_kind(raw)}")
             return None
@@ -438,7 +360,7 @@ class _TreeWalker:
     def name(self, path: DataPath, raw: dict[str, object], default: str) -> str | None:
         name = raw.get("name", default)
         if not isinstance(name, str) or not name.strip():
-            self.problem((*path, "name"), f"Expected `name` to be non-empty text, actually: {_short(name)}")
+            self.problem((*path, "name"), f"Expected `name` to be non-empty text, actually: {short(name)}")
             return None
         return name
 
@@ -495,7 +417,7 @@ class _TreeWalker:
         resolved = {key: self.references(value, (*path, key)) for key, value in values.items()}
         if any(value is _BAD_REFERENCE for value in resolved.values()):
             return None
-        subject = _Subject("parameter", f" for '{node_type.name}'")
+        subject = Subject("parameter", f" for '{node_type.name}'")
         return _validate(self.session, self.doc, node_type.params, resolved, path, subject)
 
     def references(self, value: object, path: DataPath) -> object:
@@ -510,7 +432,7 @@ class _TreeWalker:
             return _BAD_REFERENCE if _BAD_REFERENCE in entries.values() else entries
         key = value["bb"]
         if set(value) != {"bb"} or not isinstance(key, str) or not _BLACKBOARD_KEY.fullmatch(key):
-            shown = _short(key) if set(value) == {"bb"} else "extra keys beside `bb`"
+            shown = short(key) if set(value) == {"bb"} else "extra keys beside `bb`"
             self.problem(path, f"malformed blackboard reference ({shown}): write {{bb: /namespace/key}}")
             return _BAD_REFERENCE
         return BlackboardRef(bb=key)

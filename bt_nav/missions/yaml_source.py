@@ -19,6 +19,7 @@ from yaml.events import AliasEvent
 from yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
 
 from bt_nav.errors import FileLoadError, LocatedProblem, SourceLocation, TreeLoadError
+from bt_nav.missions.located_validation import DataPath as DataPath
 
 MAX_BYTES = 512 * 1024
 """Largest file read, in bytes; mission and world.yaml files are a few kilobytes."""
@@ -29,8 +30,6 @@ MAX_ALIASES = 16
 MAX_VALUES = 20_000
 """Most values a file may expand to once aliases are followed."""
 
-DataPath = tuple[str | int, ...]
-"""Where a value sits in the document: keys and list indices from the root."""
 
 _PLAIN = "bt_nav:plain"
 _QUOTED = "bt_nav:quoted"

@@ -1,6 +1,7 @@
 """Reading a world folder (``world.yaml`` + ``world.geojson``) into validated, located specs.
 
-Both files are parsed with positions kept, so every problem is reported as ``path:line:col: message``
+Both files are read into plain data with a locator and validated by pydantic models, as mission files
+are (`bt_nav.missions.located_validation`), so every problem is reported as ``path:line:col: message``
 and all problems of a file are reported at once (a `WorldLoadError`). ``world.yaml`` is read like a
 mission file (`bt_nav.missions.yaml_source`: size, encoding, nesting and alias limits, no tags);
 ``world.geojson`` by `bt_nav.sim.world_geojson`. Geometry stays in WGS84 here; `bt_nav.sim.world`
@@ -33,11 +34,20 @@ from typing import Annotated, Literal
 
 import numpy as np
 import numpy.typing as npt
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
 
 from bt_nav.errors import LocatedProblem, WorldLoadError
 from bt_nav.geo import LocalFrame, distance_m
-from bt_nav.missions.yaml_source import DataPath, SourceDocument, read_source
+from bt_nav.missions.located_validation import validate_located
+from bt_nav.missions.yaml_source import SourceDocument, read_source
 
 WORLD_EXTENT_M = 5_000.0
 """Farthest a world's feature, start or waypoint may lie east-west or north-south of its reference
@@ -60,6 +70,14 @@ Fraction = Annotated[float, Field(ge=0.0, le=1.0)]
 
 class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+
+def _within_world(info: ValidationInfo, lat_deg: float, lon_deg: float) -> None:
+    """Raise when a position lies outside the extent of the world (the validation context's `frame`)."""
+    frame = (info.context or {}).get("frame")
+    problem = extent_problem(frame, lat_deg, lon_deg) if isinstance(frame, LocalFrame) else None
+    if problem:
+        raise ValueError(problem)
 
 
 class FrameSpec(_Strict):
@@ -100,6 +118,11 @@ class BowlElevation(_Strict):
     radius_m: Positive
     depth_m: NonNegative
 
+    @model_validator(mode="after")
+    def _in_world(self, info: ValidationInfo) -> BowlElevation:
+        _within_world(info, self.centre_lat_deg, self.centre_lon_deg)
+        return self
+
 
 class GpsDefaultsSpec(_Strict):
     """GPS error outside every zone: per-axis bias sigma (m), its time constant (s), white noise."""
@@ -120,6 +143,11 @@ class CompassInterferenceSpec(_Strict):
     radius_m: Positive
     deviation_deg: Annotated[float, Field(ge=-180.0, le=180.0)]
 
+    @model_validator(mode="after")
+    def _in_world(self, info: ValidationInfo) -> CompassInterferenceSpec:
+        _within_world(info, self.lat_deg, self.lon_deg)
+        return self
+
 
 class StartSpec(_Strict):
     """A start pose: WGS84 position (degrees) and heading clockwise from true north (degrees)."""
@@ -128,9 +156,14 @@ class StartSpec(_Strict):
     lon_deg: Annotated[float, Field(ge=-180.0, le=180.0)]
     heading_deg: Annotated[float, Field(ge=0.0, lt=360.0)]
 
+    @model_validator(mode="after")
+    def _in_world(self, info: ValidationInfo) -> StartSpec:
+        _within_world(info, self.lat_deg, self.lon_deg)
+        return self
+
 
 class WorldConfig(_Strict):
-    """The contents of ``world.yaml``."""
+    """The contents of ``world.yaml``; validate it with the frame in the context (see `read_world_yaml`)."""
 
     name: str
     title: str = ""
@@ -139,13 +172,29 @@ class WorldConfig(_Strict):
     raster_resolution_m: Annotated[float, Field(gt=0.0, le=1.0)] = 0.1
     gps_resolution_m: Annotated[float, Field(gt=0.0, le=10.0)] = 1.0
     margin_m: Annotated[float, Field(ge=0.0, le=1_000.0)] = 10.0
-    default_terrain: str
     terrain_classes: Annotated[dict[str, TerrainClassSpec], Field(max_length=MAX_TERRAIN_CLASSES)]
+    default_terrain: str
     elevation: Annotated[FlatElevation | BowlElevation, Field(discriminator="model")]
     gps: GpsDefaultsSpec
     compass_interference: list[CompassInterferenceSpec] = Field(default_factory=list)
     default_route: str
     starts: dict[str, StartSpec]
+
+    @field_validator("terrain_classes")
+    @classmethod
+    def _has_sidewalk(cls, classes: dict[str, TerrainClassSpec]) -> dict[str, TerrainClassSpec]:
+        if "sidewalk" not in classes:
+            raise ValueError("must define the class 'sidewalk' (paved ground)")
+        return classes
+
+    @field_validator("default_terrain")
+    @classmethod
+    def _known_terrain(cls, name: str, info: ValidationInfo) -> str:
+        classes = info.data.get("terrain_classes")
+        if classes is not None and name not in classes:
+            known = ", ".join(f"'{known}'" for known in classes)
+            raise ValueError(f"unknown terrain class '{name}'; known: {known}")
+        return name
 
 
 # --------------------------------------------------------------------------------------------------
@@ -167,22 +216,6 @@ def extent_problem(frame: LocalFrame, lat_deg: npt.ArrayLike, lon_deg: npt.Array
     )
 
 
-def _dotted(loc: DataPath) -> str:
-    return ".".join(str(part) for part in loc) or "<document>"
-
-
-def _report_validation(error: ValidationError, doc: SourceDocument, problems: list[LocatedProblem]) -> None:
-    for item in error.errors():
-        loc = tuple(part for part in item["loc"] if not (isinstance(part, str) and part in _TAGS))
-        message = f"`{_dotted(loc)}`: {item['msg']}"
-        if item["type"] not in ("missing", "extra_forbidden") and not isinstance(item["input"], dict | list):
-            message += f", actually: {item['input']!r}"
-        problems.append(LocatedProblem(doc.location(loc, key=item["type"] == "extra_forbidden"), message))
-
-
-_TAGS = frozenset({"flat", "bowl"})
-
-
 def read_world_yaml(path: Path) -> tuple[WorldConfig, SourceDocument]:
     """Parse and validate ``world.yaml``.
 
@@ -199,38 +232,16 @@ def read_world_yaml(path: Path) -> tuple[WorldConfig, SourceDocument]:
     if not isinstance(doc.data, dict):
         raise WorldLoadError([LocatedProblem(doc.location(()), "expected a mapping of world parameters")])
     problems: list[LocatedProblem] = []
-    try:
-        config = WorldConfig.model_validate(doc.data)
-    except ValidationError as e:
-        _report_validation(e, doc, problems)
-        raise WorldLoadError(problems) from None
-    _check_names(config, doc, problems)
-    _check_extent(config, doc, problems)
-    if problems:
+    context = {"frame": _frame(doc.data.get("frame"))}
+    config = validate_located(WorldConfig, doc, problems, context=context)
+    if config is None:
         raise WorldLoadError(problems)
     return config, doc
 
 
-def _check_names(config: WorldConfig, doc: SourceDocument, problems: list[LocatedProblem]) -> None:
-    known = ", ".join(f"'{name}'" for name in config.terrain_classes)
-    if "sidewalk" not in config.terrain_classes:
-        problems.append(
-            LocatedProblem(doc.location(("terrain_classes",)), "`terrain_classes` must define 'sidewalk'")
-        )
-    if config.default_terrain not in config.terrain_classes:
-        message = f"`default_terrain`: unknown terrain class '{config.default_terrain}'; known: {known}"
-        problems.append(LocatedProblem(doc.location(("default_terrain",)), message))
-
-
-def _check_extent(config: WorldConfig, doc: SourceDocument, problems: list[LocatedProblem]) -> None:
-    places: dict[DataPath, tuple[float, float]] = {
-        ("starts", name): (s.lat_deg, s.lon_deg) for name, s in config.starts.items()
-    }
-    for i, zone in enumerate(config.compass_interference):
-        places[("compass_interference", i)] = (zone.lat_deg, zone.lon_deg)
-    if isinstance(config.elevation, BowlElevation):
-        places[("elevation",)] = (config.elevation.centre_lat_deg, config.elevation.centre_lon_deg)
-    for where, (lat, lon) in places.items():
-        problem = extent_problem(config.frame.local(), lat, lon)
-        if problem:
-            problems.append(LocatedProblem(doc.location(where), f"`{_dotted(where)}`: {problem}"))
+def _frame(data: object) -> LocalFrame | None:
+    """The world's frame, for the extent checks; None when it is invalid (its own errors report it)."""
+    try:
+        return FrameSpec.model_validate(data).local()
+    except ValidationError:
+        return None

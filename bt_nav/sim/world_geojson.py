@@ -1,25 +1,29 @@
-"""Reading ``world.geojson``: RFC 7946 features (lon/lat) checked, located and sorted by kind.
+"""Reading ``world.geojson``: RFC 7946 features (lon/lat) validated by pydantic models, sorted by kind.
 
-The feature kinds and their properties are tabled in `bt_nav.sim.world_files`. Every position must
-lie within `WORLD_EXTENT_M` of the world's reference point, so a stray feature cannot make the
-rasters that `bt_nav.sim.world` draws over the world's extent arbitrarily large.
+The feature kinds and their properties are tabled in `bt_nav.sim.world_files`. The file is parsed by
+`bt_nav.sim.located_json` and validated like world.yaml and mission files, so a problem reads
+``world.geojson:8:56: 'features[3].properties.width_m': Input should be greater than 0, actually: -2.0``.
+Every position must lie within `WORLD_EXTENT_M` of the world's reference point (checked against the
+frame passed in the validation context), so a stray feature cannot make the rasters that
+`bt_nav.sim.world` draws over the world's extent arbitrarily large.
 """
 
 from __future__ import annotations
 
-import math
-from collections.abc import Callable, Mapping
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Annotated, ClassVar, Literal
 
 import numpy as np
 import numpy.typing as npt
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationInfo, field_validator
 
-from bt_nav.errors import WorldLoadError
-from bt_nav.missions.yaml_source import read_text
-from bt_nav.sim.located_json import JsonArray, JsonObject, JsonSyntaxError, OffsetProblems, read_json
-from bt_nav.sim.world_files import MAX_QUANTITY, FrameSpec, extent_problem
+from bt_nav.errors import LocatedProblem, WorldLoadError
+from bt_nav.geo import LocalFrame
+from bt_nav.missions.located_validation import LocatedDocument, validate_located
+from bt_nav.sim.located_json import read_json
+from bt_nav.sim.world_files import FrameSpec, NonNegative, Positive, extent_problem
 
 MAX_GEOJSON_BYTES = 8 << 20
 """Largest world.geojson read, in bytes (the shipped worlds' are under 100 KiB)."""
@@ -95,248 +99,192 @@ class WorldFeatures:
     routes: dict[str, tuple[WaypointFeature, ...]] = field(default_factory=dict)
 
 
-_GEOMETRY_BY_KIND: dict[str, tuple[str, ...]] = {
-    "sidewalk": ("LineString",),
-    "terrain": ("Polygon",),
-    "obstacle": ("Point", "LineString"),
-    "gps_zone": ("Polygon",),
-    "waypoint": ("Point",),
-}
-
-
-def _is_number(value: Any) -> bool:
-    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
-
-
-@dataclass(frozen=True, slots=True)
-class _Prop:
-    """How one property is checked: a predicate and the phrase used when it fails."""
-
-    check: Callable[[Any], bool]
-    expected: str
-    default: Any = None
-    required: bool = True
-
-
-_POSITIVE = _Prop(lambda v: _is_number(v) and 0 < v <= MAX_QUANTITY, f"a number in (0, {MAX_QUANTITY:g}]")
-_NON_NEGATIVE = _Prop(
-    lambda v: _is_number(v) and 0 <= v <= MAX_QUANTITY,
-    f"a number in [0, {MAX_QUANTITY:g}]",
-    0.0,
-    required=False,
-)
-_FRACTION = _Prop(lambda v: _is_number(v) and 0 <= v <= 1, "a number in [0, 1]", 0.0, False)
-_NAME = _Prop(lambda v: isinstance(v, str) and v != "", "a non-empty string")
 MAX_WAYPOINTS = 10_000
 """Most waypoints of one route."""
-_INDEX = _Prop(
-    lambda v: isinstance(v, int) and not isinstance(v, bool) and 0 <= v < MAX_WAYPOINTS,
-    f"an integer in [0, {MAX_WAYPOINTS - 1}]",
+
+
+# --------------------------------------------------------------------------------------------------
+# the schema
+
+
+class _GeoJson(BaseModel):
+    """Strict values (no "1.5" for 1.5), finite numbers; members this schema does not name are ignored."""
+
+    model_config = ConfigDict(strict=True, frozen=True, allow_inf_nan=False, extra="ignore")
+
+
+def _on_earth(position: list[float]) -> list[float]:
+    if not (-180.0 <= position[0] <= 180.0 and -90.0 <= position[1] <= 90.0):
+        raise ValueError(f"position {position} is outside longitude [-180, 180] / latitude [-90, 90]")
+    return position
+
+
+Position = Annotated[list[float], Field(min_length=2, max_length=3), AfterValidator(_on_earth)]
+"""[longitude, latitude] or [longitude, latitude, altitude], degrees (and metres)."""
+
+
+def _closed(ring: list[list[float]]) -> list[list[float]]:
+    if ring[0] != ring[-1]:
+        raise ValueError("a ring's last position must equal its first")
+    return ring
+
+
+Ring = Annotated[list[Position], Field(min_length=4), AfterValidator(_closed)]
+
+
+class _Geometry(_GeoJson):
+    """A geometry whose positions all lie within the world's extent (the context's `frame`)."""
+
+    type: str
+
+    @field_validator("coordinates", check_fields=False)
+    @classmethod
+    def _within_world(cls, coordinates: list[object], info: ValidationInfo) -> list[object]:
+        frame = (info.context or {}).get("frame")
+        if isinstance(frame, LocalFrame):
+            lonlat = _positions(coordinates)
+            problem = extent_problem(frame, lonlat[:, 1], lonlat[:, 0])
+            if problem:
+                raise ValueError(problem)
+        return coordinates
+
+
+def _positions(coordinates: Sequence[object]) -> LonLat:
+    """The lon/lat columns of every position of a geometry's nested coordinates, shape (N, 2)."""
+    if coordinates and not isinstance(coordinates[0], list):
+        return np.asarray([coordinates[:2]], dtype=float)
+    return np.concatenate([_positions(part) for part in coordinates if isinstance(part, list)])
+
+
+class Point(_Geometry):
+    """A GeoJSON Point."""
+
+    type: Literal["Point"]
+    coordinates: Position
+
+
+class LineString(_Geometry):
+    """A GeoJSON LineString of at least two positions."""
+
+    type: Literal["LineString"]
+    coordinates: Annotated[list[Position], Field(min_length=2)]
+
+
+class Polygon(_Geometry):
+    """A GeoJSON Polygon: closed rings of at least four positions, the exterior first."""
+
+    type: Literal["Polygon"]
+    coordinates: Annotated[list[Ring], Field(min_length=1)]
+
+
+class _Properties(_GeoJson):
+    """The `properties` of one kind of feature, and the geometries it may have."""
+
+    kind: str
+    geometries: ClassVar[tuple[str, ...]]
+    needs_by_geometry: ClassVar[dict[str, str]] = {}
+    """A property this kind needs with a given geometry (an obstacle's size)."""
+
+
+class SidewalkProperties(_Properties):
+    """A sidewalk centre line: its width, metres."""
+
+    geometries = ("LineString",)
+    kind: Literal["sidewalk"]
+    width_m: Positive
+
+
+class TerrainProperties(_Properties):
+    """An area of one terrain class: a class named in world.yaml (the context's `terrain_names`)."""
+
+    geometries = ("Polygon",)
+    kind: Literal["terrain"]
+    terrain: str
+
+    @field_validator("terrain")
+    @classmethod
+    def _known(cls, terrain: str, info: ValidationInfo) -> str:
+        names = (info.context or {}).get("terrain_names", ())
+        if isinstance(names, tuple) and names and terrain not in names:
+            known = ", ".join(f"'{name}'" for name in names)
+            raise ValueError(f"unknown terrain class '{terrain}'; known: {known}")
+        return terrain
+
+
+class ObstacleProperties(_Properties):
+    """A round obstacle (a Point with `radius_m`) or a thin one (a LineString with `thickness_m`)."""
+
+    geometries = ("Point", "LineString")
+    needs_by_geometry = {"Point": "radius_m", "LineString": "thickness_m"}
+    kind: Literal["obstacle"]
+    radius_m: Positive | None = None
+    thickness_m: Positive | None = None
+
+
+class GpsZoneProperties(_Properties):
+    """An area of degraded GPS (see `GpsZoneFeature`)."""
+
+    geometries = ("Polygon",)
+    kind: Literal["gps_zone"]
+    sigma_m: Positive
+    tau_s: Positive
+    white_sigma_m: NonNegative | None = None
+    dropout_rate_hz: NonNegative = 0.0
+    hold_prob: Annotated[float, Field(ge=0.0, le=1.0)] = 0.0
+    feather_m: NonNegative = 0.0
+
+
+class WaypointProperties(_Properties):
+    """A route point: the route's name and the point's 0-based index in it."""
+
+    geometries = ("Point",)
+    kind: Literal["waypoint"]
+    route: Annotated[str, Field(min_length=1)]
+    index: Annotated[int, Field(ge=0, lt=MAX_WAYPOINTS)]
+
+
+Properties = (
+    SidewalkProperties | TerrainProperties | ObstacleProperties | GpsZoneProperties | WaypointProperties
 )
 
-_PROPS: dict[tuple[str, str], dict[str, _Prop]] = {
-    ("sidewalk", "LineString"): {"width_m": _POSITIVE},
-    ("terrain", "Polygon"): {"terrain": _NAME},
-    ("obstacle", "Point"): {"radius_m": _POSITIVE},
-    ("obstacle", "LineString"): {"thickness_m": _POSITIVE},
-    ("gps_zone", "Polygon"): {
-        "sigma_m": _POSITIVE,
-        "tau_s": _POSITIVE,
-        "white_sigma_m": _Prop(_NON_NEGATIVE.check, _NON_NEGATIVE.expected, None, False),
-        "dropout_rate_hz": _NON_NEGATIVE,
-        "hold_prob": _FRACTION,
-        "feather_m": _NON_NEGATIVE,
-    },
-    ("waypoint", "Point"): {"route": _NAME, "index": _INDEX},
-}
 
+class Feature(_GeoJson):
+    """A GeoJSON Feature; its `properties.kind` says what it is and which geometry it needs."""
 
-_TYPE_NAMES: dict[type, str] = {JsonObject: "an object", JsonArray: "an array", str: "a string"}
+    type: Literal["Feature"]
+    geometry: Annotated[Point | LineString | Polygon, Field(discriminator="type")]
+    properties: Annotated[Properties, Field(discriminator="kind")]
 
-
-class _FeatureReader:
-    """Checks and converts the features of one GeoJSON document, collecting located problems."""
-
-    def __init__(self, problems: OffsetProblems, terrain_names: tuple[str, ...], frame: FrameSpec) -> None:
-        self.problems = problems
-        self.terrain_names = terrain_names
-        self.frame = frame
-        self.features = WorldFeatures()
-        self._waypoint_pos: dict[tuple[str, int], int] = {}
-
-    def member(self, obj: JsonObject, key: str, kind: type, what: str) -> Any:
-        if key not in obj:
-            self.problems.at_offset(obj.pos, f"{what}: missing '{key}'")
-            return None
-        value = obj[key]
-        if not isinstance(value, kind) or isinstance(value, bool):
-            name = _TYPE_NAMES[kind]
-            self.problems.at_offset(obj.key_pos[key], f"{what}: '{key}' must be {name}")
-            return None
-        return value
-
-    def collection(self, doc: Any) -> None:
-        if not isinstance(doc, JsonObject) or doc.get("type") != "FeatureCollection":
-            pos = doc.pos if isinstance(doc, JsonObject | JsonArray) else 0
-            self.problems.at_offset(pos, "expected a GeoJSON FeatureCollection")
-            return
-        features = self.member(doc, "features", JsonArray, "FeatureCollection")
-        for number, item in enumerate(features or ()):
-            if not isinstance(item, JsonObject) or item.get("type") != "Feature":
-                self.problems.at_offset(features.item_pos[number], f"feature {number}: not a Feature")
-                continue
-            self.feature(number, item)
-
-    def feature(self, number: int, item: JsonObject) -> None:
-        what = f"feature {number}"
-        props = self.member(item, "properties", JsonObject, what)
-        geometry = self.member(item, "geometry", JsonObject, what)
-        if props is None or geometry is None:
-            return
-        kind = self.member(props, "kind", str, what)
-        if kind is None:
-            return
-        if kind not in _GEOMETRY_BY_KIND:
-            known = ", ".join(f"'{k}'" for k in _GEOMETRY_BY_KIND)
-            self.problems.at_offset(props.key_pos["kind"], f"{what}: unknown kind '{kind}'; known: {known}")
-            return
-        geom_type = self.member(geometry, "type", str, what)
-        if geom_type is None:
-            return
-        allowed = _GEOMETRY_BY_KIND[kind]
-        if geom_type not in allowed:
-            self.problems.at_offset(
-                geometry.key_pos["type"],
-                f"{what}: kind '{kind}' needs a {' or '.join(allowed)} geometry, actually: {geom_type}",
+    @field_validator("properties")
+    @classmethod
+    def _fits_geometry(cls, properties: _Properties, info: ValidationInfo) -> _Properties:
+        geometry = info.data.get("geometry")  # absent when the geometry is invalid
+        if not isinstance(geometry, _Geometry):
+            return properties
+        kind, shape = properties.kind, geometry.type
+        if shape not in properties.geometries:
+            raise ValueError(
+                f"kind '{kind}' needs a {' or '.join(properties.geometries)} geometry, actually: {shape}"
             )
-            return
-        values = self.properties(what, props, _PROPS[(kind, geom_type)])
-        coords = self.coordinates(what, geometry, geom_type)
-        if values is not None and coords is not None:
-            self.store(what, kind, geom_type, coords, values, props)
-
-    def properties(self, what: str, props: JsonObject, spec: Mapping[str, _Prop]) -> dict[str, Any] | None:
-        values: dict[str, Any] = {}
-        ok = True
-        for key, prop in spec.items():
-            if key not in props:
-                if prop.required:
-                    self.problems.at_offset(props.pos, f"{what}: missing property '{key}'")
-                    ok = False
-                values[key] = prop.default
-            elif not prop.check(props[key]):
-                self.problems.at_offset(
-                    props.key_pos[key],
-                    f"{what}: '{key}' must be {prop.expected}, actually: {props[key]!r}",
-                )
-                ok = False
-            else:
-                values[key] = props[key]
-        return values if ok else None
-
-    def coordinates(self, what: str, geometry: JsonObject, geom_type: str) -> Any:
-        coords = self.member(geometry, "coordinates", JsonArray, what)
-        if coords is None:
-            return None
-        at = geometry.key_pos["coordinates"]
-        problem = _coordinate_problem(coords, geom_type)
-        if problem:
-            self.problems.at_offset(at, f"{what}: {geom_type} {problem}")
-            return None
-        if geom_type == "Point":
-            arrays = [np.asarray([coords[:2]], dtype=float)]
-        elif geom_type == "LineString":
-            arrays = [np.asarray([p[:2] for p in coords], dtype=float)]
-        else:
-            arrays = [np.asarray([p[:2] for p in ring], dtype=float) for ring in coords]
-        lonlat = np.concatenate(arrays)
-        problem = extent_problem(self.frame.local(), lonlat[:, 1], lonlat[:, 0])
-        if problem:
-            self.problems.at_offset(at, f"{what}: {problem}")
-            return None
-        if geom_type == "Point":
-            return arrays[0][0]
-        return arrays[0] if geom_type == "LineString" else tuple(arrays)
-
-    def store(
-        self, what: str, kind: str, geom_type: str, coords: Any, values: dict[str, Any], props: JsonObject
-    ) -> None:
-        f = self.features
-        if kind == "sidewalk":
-            f.sidewalks.append(SidewalkFeature(coords, float(values["width_m"])))
-        elif kind == "terrain":
-            if values["terrain"] not in self.terrain_names:
-                known = ", ".join(f"'{name}'" for name in self.terrain_names)
-                self.problems.at_offset(
-                    props.key_pos["terrain"],
-                    f"{what}: unknown terrain class '{values['terrain']}'; known: {known}",
-                )
-                return
-            f.terrain.append(TerrainFeature(coords, values["terrain"]))
-        elif kind == "obstacle" and geom_type == "Point":
-            f.circles.append(CircleObstacle(coords, float(values["radius_m"])))
-        elif kind == "obstacle":
-            f.walls.append(WallObstacle(coords, float(values["thickness_m"])))
-        elif kind == "gps_zone":
-            f.gps_zones.append(GpsZoneFeature(rings=coords, **values))
-        else:
-            lon, lat = coords
-            f.waypoints.append(WaypointFeature(values["route"], values["index"], float(lat), float(lon)))
-            self._waypoint_pos[(values["route"], values["index"])] = props.pos
-
-    def routes(self) -> None:
-        by_route: dict[str, dict[int, WaypointFeature]] = {}
-        for wp in self.features.waypoints:
-            seen = by_route.setdefault(wp.route, {})
-            if wp.index in seen:
-                self.problems.at_offset(
-                    self._waypoint_pos[(wp.route, wp.index)],
-                    f"route '{wp.route}': duplicate waypoint index {wp.index}",
-                )
-            seen[wp.index] = wp
-        for name, points in by_route.items():
-            missing = sorted(set(range(max(points) + 1)) - set(points))
-            if missing:
-                last = self._waypoint_pos[(name, max(points))]
-                shown = ", ".join(map(str, missing[:10])) + (
-                    f", ... ({len(missing)} in all)" if missing[10:] else ""
-                )
-                self.problems.at_offset(
-                    last, f"route '{name}': waypoint indices must run 0..n-1, missing [{shown}]"
-                )
-            self.features.routes[name] = tuple(points[i] for i in sorted(points))
+        needed = properties.needs_by_geometry.get(shape)
+        if needed is not None and getattr(properties, needed) is None:
+            raise ValueError(f"a {shape} {kind} needs property '{needed}'")
+        return properties
 
 
-def _position_problem(position: Any) -> str | None:
-    if not isinstance(position, list) or len(position) not in (2, 3):
-        return "positions must be [longitude, latitude]"
-    if not all(_is_number(v) for v in position):
-        return "positions must hold numbers"
-    if not (-180.0 <= position[0] <= 180.0 and -90.0 <= position[1] <= 90.0):
-        return f"position {position} is outside longitude [-180, 180] / latitude [-90, 90]"
-    return None
+class FeatureCollection(_GeoJson):
+    """The whole ``world.geojson``."""
+
+    type: Literal["FeatureCollection"]
+    features: list[Feature]
 
 
-def _coordinate_problem(coords: Any, geom_type: str) -> str | None:
-    if geom_type == "Point":
-        return _position_problem(coords)
-    if geom_type == "LineString":
-        if len(coords) < 2:
-            return "needs at least 2 positions"
-        return next(filter(None, map(_position_problem, coords)), None)
-    if not coords or not all(isinstance(ring, list) for ring in coords):
-        return "needs a list of rings"
-    for ring in coords:
-        problem = next(filter(None, map(_position_problem, ring)), None)
-        if problem:
-            return problem
-        if len(ring) < 4 or ring[0] != ring[-1]:
-            return "rings need at least 4 positions, the last equal to the first"
-    return None
+# --------------------------------------------------------------------------------------------------
+# reading
 
 
 def read_world_geojson(path: Path, terrain_names: tuple[str, ...], frame: FrameSpec) -> WorldFeatures:
-    """Parse and check ``world.geojson``.
+    """Parse and validate ``world.geojson``.
 
     Args:
         path: The file.
@@ -347,18 +295,70 @@ def read_world_geojson(path: Path, terrain_names: tuple[str, ...], frame: FrameS
         The features, sorted by kind, with routes assembled from the waypoint features.
 
     Raises:
-        WorldLoadError: Size, encoding and syntax errors, duplicate keys, and every invalid feature,
-            located.
+        WorldLoadError: Size, encoding and syntax errors, duplicate keys, every invalid feature and
+            every gap or repeat in a route's waypoint indices, located.
     """
-    text = read_text(path, str(path), MAX_GEOJSON_BYTES, "GeoJSON", WorldLoadError)
-    problems = OffsetProblems(path, text)
-    try:
-        document = read_json(text, problems)
-    except JsonSyntaxError as e:
-        problems.at_offset(e.pos, e.message)
-        problems.raise_if_any(WorldLoadError)
-    reader = _FeatureReader(problems, terrain_names, frame)
-    reader.collection(document)
-    reader.routes()
-    problems.raise_if_any(WorldLoadError)
-    return reader.features
+    doc = read_json(path, str(path), MAX_GEOJSON_BYTES, WorldLoadError, "GeoJSON")
+    problems: list[LocatedProblem] = []
+    context = {"terrain_names": terrain_names, "frame": frame.local()}
+    collection = validate_located(FeatureCollection, doc, problems, context=context)
+    if collection is None:
+        raise WorldLoadError(problems)
+    features = _sorted_by_kind(collection)
+    problems.extend(_route_problems(collection, doc, features))
+    if problems:
+        raise WorldLoadError(problems)
+    return features
+
+
+def _sorted_by_kind(collection: FeatureCollection) -> WorldFeatures:
+    features = WorldFeatures()
+    for feature in collection.features:
+        p, lonlat = feature.properties, _positions(feature.geometry.coordinates)
+        if isinstance(p, SidewalkProperties):
+            features.sidewalks.append(SidewalkFeature(lonlat, p.width_m))
+        elif isinstance(p, TerrainProperties):
+            features.terrain.append(TerrainFeature(_rings(feature.geometry.coordinates), p.terrain))
+        elif isinstance(p, ObstacleProperties) and isinstance(feature.geometry, Point) and p.radius_m:
+            features.circles.append(CircleObstacle(lonlat[0], p.radius_m))
+        elif isinstance(p, ObstacleProperties) and p.thickness_m:
+            features.walls.append(WallObstacle(lonlat, p.thickness_m))
+        elif isinstance(p, GpsZoneProperties):
+            values = p.model_dump(exclude={"kind"})
+            features.gps_zones.append(GpsZoneFeature(rings=_rings(feature.geometry.coordinates), **values))
+        elif isinstance(p, WaypointProperties):
+            lon, lat = lonlat[0]
+            features.waypoints.append(WaypointFeature(p.route, p.index, float(lat), float(lon)))
+    return features
+
+
+def _rings(coordinates: Sequence[object]) -> tuple[LonLat, ...]:
+    return tuple(_positions(ring) for ring in coordinates if isinstance(ring, list))
+
+
+def _route_problems(
+    collection: FeatureCollection, doc: LocatedDocument, features: WorldFeatures
+) -> list[LocatedProblem]:
+    """Assemble `features.routes`; a problem at each repeated index and at each route with gaps."""
+    problems: list[LocatedProblem] = []
+    where: dict[tuple[str, int], int] = {}
+    by_route: dict[str, dict[int, WaypointFeature]] = {}
+    numbers = [n for n, f in enumerate(collection.features) if isinstance(f.properties, WaypointProperties)]
+    for number, wp in zip(numbers, features.waypoints, strict=True):
+        seen = by_route.setdefault(wp.route, {})
+        at = doc.location(("features", number, "properties", "index"))
+        if wp.index in seen:
+            problems.append(LocatedProblem(at, f"route '{wp.route}': duplicate waypoint index {wp.index}"))
+        seen[wp.index] = wp
+        where[(wp.route, wp.index)] = number
+    for name, points in by_route.items():
+        missing = sorted(set(range(max(points) + 1)) - set(points))
+        if missing:
+            last = doc.location(("features", where[(name, max(points))], "properties", "index"))
+            shown = ", ".join(map(str, missing[:10])) + (
+                f", ... ({len(missing)} in all)" if missing[10:] else ""
+            )
+            message = f"route '{name}': waypoint indices must run 0..n-1, missing [{shown}]"
+            problems.append(LocatedProblem(last, message))
+        features.routes[name] = tuple(points[i] for i in sorted(points))
+    return problems
