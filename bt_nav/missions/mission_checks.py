@@ -1,0 +1,90 @@
+"""Checks of a whole mission once every file is read: unique node and waypoint names, and the world.
+
+Each adds located problems to the load's list rather than raising.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+from bt_nav.errors import ConfigError, LocatedProblem, SourceLocation, WorldLoadError, did_you_mean
+from bt_nav.missions.schema import MissionHeader, NodeSpec, WaypointSpec
+from bt_nav.missions.yaml_source import SourceDocument
+
+
+def check_unique_names(problems: list[LocatedProblem], spec: NodeSpec) -> None:
+    """Every node name of the tree, includes inlined, must differ: logs and the live view go by name."""
+    first: dict[str, SourceLocation] = {}
+    for _, node in spec.walk():
+        if node.name in first:
+            earlier = first[node.name]
+            where = f"line {earlier.line}, column {earlier.column}"
+            where = where if earlier.path == node.location.path else str(earlier)
+            message = f"duplicate node name '{node.name}' (first at {where}): give one another `name`"
+            problems.append(LocatedProblem(node.location, message))
+        else:
+            first[node.name] = node.location
+
+
+def waypoint_names(waypoints: list[WaypointSpec]) -> list[str]:
+    """Each inline waypoint's name: its `name`, else WP1, WP2, ... by position."""
+    return [w.name or f"WP{i}" for i, w in enumerate(waypoints, start=1)]
+
+
+def check_waypoint_names(problems: list[LocatedProblem], doc: SourceDocument, header: MissionHeader) -> None:
+    """Inline waypoints' names (given or by position) must differ: logs and the live view go by name."""
+    first: dict[str, SourceLocation] = {}
+    for i, name in enumerate(waypoint_names(header.route.waypoints or [])):
+        location = doc.location(("route", "waypoints", i, "name"))  # the waypoint's, when unnamed
+        if name in first:
+            earlier = first[name]
+            message = (
+                f"duplicate waypoint name '{name}' (first at line {earlier.line}, column {earlier.column}):"
+                " give each waypoint its own `name`"
+            )
+            problems.append(LocatedProblem(location, message))
+        else:
+            first[name] = location
+
+
+def check_world(problems: list[LocatedProblem], doc: SourceDocument, header: MissionHeader) -> None:
+    """Check the route against `world` where the simulator's worlds load.
+
+    A `world_route` must be a route of the world, and inline waypoints must lie within its extent.
+    """
+    route_name = header.route.world_route
+    if header.world is None:
+        if route_name is not None:
+            message = "`world_route` needs the mission's `world`"
+            problems.append(LocatedProblem(doc.location(("route", "world_route")), message))
+        return
+    try:
+        world = _load_world(header.world)
+    except ConfigError as error:
+        problems.append(LocatedProblem(doc.location(("world",)), str(error)))
+        return
+    except WorldLoadError as error:
+        problems.extend(error.problems)
+        return
+    if world is None:
+        return
+    if route_name is not None and route_name not in world.routes:
+        known = ", ".join(f"'{name}'" for name in world.routes)
+        hint = did_you_mean(route_name, list(world.routes))
+        message = f"world '{header.world}' has no route '{route_name}'{hint}; known: {known}"
+        problems.append(LocatedProblem(doc.location(("route", "world_route")), message))
+    for i, waypoint in enumerate(header.route.waypoints or []):
+        problem = world.extent_problem(waypoint.lat_deg, waypoint.lon_deg)
+        if problem:
+            where = f"'route.waypoints[{i}]' is outside world '{header.world}'"
+            problems.append(LocatedProblem(doc.location(("route", "waypoints", i)), f"{where}: {problem}"))
+
+
+def _load_world(world: str) -> Any:
+    """The world (`bt_nav.sim.world.World`), or None where the simulator is not installed."""
+    try:
+        world_module = importlib.import_module("bt_nav.sim.world")
+    except ImportError:
+        return None
+    return world_module.load_world(world)
