@@ -7,21 +7,19 @@ simulator makes every step (`World.terrain_at`, `World.on_sidewalk`, `World.gps_
 array lookup per point. Every query takes numpy arrays (or scalars) of east/north metres and returns
 arrays of the same shape.
 
-The shipped worlds live in ``bt_nav/worlds/<name>/``; a user adds one by writing such a folder and
-passing its path.
+The grids and rasters behind the queries are drawn by `bt_nav.sim.world_grid`. The shipped worlds live
+in ``bt_nav/worlds/<name>/``; a user adds one by writing such a folder and passing its path.
 """
 
 from __future__ import annotations
 
 import datetime as dt
 import itertools
-import math
 from dataclasses import dataclass
 from functools import lru_cache
 from importlib import resources
 from pathlib import Path
 
-import cv2
 import numpy as np
 import numpy.typing as npt
 
@@ -30,12 +28,28 @@ from bt_nav.errors import ConfigError, LocatedProblem, WorldLoadError
 from bt_nav.missions.yaml_source import SourceDocument
 from bt_nav.sim.world_files import BowlElevation, WorldConfig, extent_problem, read_world_yaml
 from bt_nav.sim.world_geojson import GpsZoneFeature, WorldFeatures, read_world_geojson
+from bt_nav.sim.world_grid import (
+    SUBPIXEL_BITS,
+    FloatArray,
+    GridFrame,
+    RasterTooLarge,
+    TerrainRaster,
+    grid_over,
+    terrain_raster,
+    zone_weight,
+)
 
-FloatArray = npt.NDArray[np.float64]
-SUBPIXEL_BITS = 4  # cv2 drawing with 1/16-pixel vertex precision
-MAX_RASTER_CELLS = {"raster_resolution_m": 1 << 26, "gps_resolution_m": 1 << 22}
-"""Most cells of the terrain raster (uint8) and of the GPS-quality rasters (five float32 fields),
-by the world.yaml field that sets their cell size: 64 MiB and 80 MiB (the shipped worlds: 11 M, 0.1 M)."""
+__all__ = [
+    "SUBPIXEL_BITS",
+    "FloatArray",
+    "GpsQuality",
+    "GridFrame",
+    "Pose",
+    "TerrainClass",
+    "TerrainRaster",
+    "World",
+    "load_world",
+]
 
 
 @dataclass(frozen=True, slots=True)
@@ -95,70 +109,6 @@ class GpsQuality:
 
 
 _GPS_FIELDS = ("sigma_m", "tau_s", "white_sigma_m", "dropout_rate_hz", "hold_prob")
-
-
-@dataclass(frozen=True, slots=True)
-class GridFrame:
-    """A north-up grid over a world: cell (row, col) covers east/north metres from its corner.
-
-    Row 0 is the northern edge and column 0 the western edge, as in an image of the map.
-
-    Args:
-        east_min_m: East coordinate of the western edge, metres.
-        north_max_m: North coordinate of the northern edge, metres.
-        resolution_m: Cell size, metres.
-        shape: (rows, columns).
-    """
-
-    east_min_m: float
-    north_max_m: float
-    resolution_m: float
-    shape: tuple[int, int]
-
-    def cell(
-        self, east_m: npt.ArrayLike, north_m: npt.ArrayLike
-    ) -> tuple[npt.NDArray[np.intp], npt.NDArray[np.intp], npt.NDArray[np.bool_]]:
-        """Row and column of the cell holding each point, and whether the point is on the grid."""
-        col = np.floor((np.asarray(east_m, dtype=float) - self.east_min_m) / self.resolution_m)
-        row = np.floor((self.north_max_m - np.asarray(north_m, dtype=float)) / self.resolution_m)
-        inside = (row >= 0) & (row < self.shape[0]) & (col >= 0) & (col < self.shape[1])
-        rows = np.where(inside, row, 0).astype(np.intp)
-        cols = np.where(inside, col, 0).astype(np.intp)
-        return rows, cols, inside
-
-    @property
-    def metres_to_pixels(self) -> FloatArray:
-        """3x3 affine matrix taking homogeneous (east, north, 1) to pixel (x=col, y=row, 1).
-
-        Pixel centres sit at integer coordinates, as cv2 expects.
-        """
-        inv = 1.0 / self.resolution_m
-        return np.array(
-            [
-                [inv, 0.0, -self.east_min_m * inv - 0.5],
-                [0.0, -inv, self.north_max_m * inv - 0.5],
-                [0.0, 0.0, 1.0],
-            ]
-        )
-
-    def polygon_pixels(self, points_en: FloatArray) -> npt.NDArray[np.int32]:
-        """East/north vertices (N, 2) as cv2 fixed-point pixel vertices (N, 1, 2)."""
-        homog = np.c_[points_en, np.ones(len(points_en))] @ self.metres_to_pixels.T
-        scaled = np.round(homog[:, :2] * (1 << SUBPIXEL_BITS))
-        return np.asarray(scaled, dtype=np.int32).reshape(-1, 1, 2)
-
-
-@dataclass(frozen=True, slots=True)
-class TerrainRaster:
-    """The top-down terrain map: one terrain id (`World.terrain_classes` index) per cell.
-
-    Args:
-        ids: Terrain id per cell, uint8, shape ``grid.shape``.
-        grid: Where the cells are.
-    """
-
-    ids: npt.NDArray[np.uint8]
-    grid: GridFrame
 
 
 @dataclass(frozen=True, slots=True)
@@ -285,28 +235,14 @@ class World:
         return float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1])
 
     def _grid(self, resolution_m: float, field: str) -> GridFrame:
-        e0, n0, e1, n1 = self.bounds_m
-        rows = max(1, math.ceil((n1 - n0) / resolution_m))
-        cols = max(1, math.ceil((e1 - e0) / resolution_m))
-        if rows * cols > MAX_RASTER_CELLS[field]:
-            raise RasterTooLarge(
-                field,
-                f"`{field}`: {resolution_m:g} m cells over the world's {e1 - e0:,.0f} x {n1 - n0:,.0f} m"
-                f" (east x north) make {cols:,} x {rows:,} cells, more than the {MAX_RASTER_CELLS[field]:,}"
-                " allowed: use larger cells",
-            )
-        return GridFrame(e0, n1, resolution_m, (rows, cols))
+        return grid_over(self.bounds_m, resolution_m, field)
 
     def _rasterise(self, resolution_m: float) -> TerrainRaster:
         grid = self._grid(resolution_m, "raster_resolution_m")
-        ids = np.full(grid.shape, self.default_terrain_id, dtype=np.uint8)
-        for rings, terrain_id in self._terrain_polygons:
-            polygons = [grid.polygon_pixels(ring) for ring in rings]
-            cv2.fillPoly(ids, polygons, terrain_id, cv2.LINE_8, SUBPIXEL_BITS)
-        for line, width in zip(self.sidewalk_polylines, self.sidewalk_widths_m, strict=True):
-            _fill_buffered_line(ids, grid, line, width / 2.0, self.sidewalk_id)
-        ids.setflags(write=False)
-        return TerrainRaster(ids, grid)
+        sidewalks = list(zip(self.sidewalk_polylines, self.sidewalk_widths_m, strict=True))
+        return terrain_raster(
+            grid, self.default_terrain_id, self._terrain_polygons, sidewalks, self.sidewalk_id
+        )
 
     def _gps_rasters(
         self, config: WorldConfig, zones: list[GpsZoneFeature]
@@ -315,7 +251,7 @@ class World:
         defaults = {name: float(getattr(config.gps, name)) for name in _GPS_FIELDS}
         fields = {name: np.full(grid.shape, v, dtype=np.float32) for name, v in defaults.items()}
         for zone in zones:
-            weight = self._zone_weight(grid, zone)
+            weight = zone_weight(grid, [self._enu(ring) for ring in zone.rings], zone.feather_m)
             for name in _GPS_FIELDS:
                 value = getattr(zone, name)
                 target = defaults[name] if value is None else float(value)
@@ -324,16 +260,6 @@ class World:
         for array in fields.values():
             array.setflags(write=False)
         return grid, fields, defaults
-
-    def _zone_weight(self, grid: GridFrame, zone: GpsZoneFeature) -> npt.NDArray[np.float32]:
-        mask = np.zeros(grid.shape, dtype=np.uint8)
-        polygons = [grid.polygon_pixels(self._enu(ring)) for ring in zone.rings]
-        cv2.fillPoly(mask, polygons, 1, cv2.LINE_8, SUBPIXEL_BITS)
-        if zone.feather_m <= 0.0:
-            return mask.astype(np.float32)
-        padded = np.pad(mask, 1)  # so the raster's edge does not count as the zone's edge
-        depth = cv2.distanceTransform(padded, cv2.DIST_L2, 5)[1:-1, 1:-1] * grid.resolution_m
-        return np.asarray(np.clip(depth / zone.feather_m, 0.0, 1.0), dtype=np.float32)
 
     # ----------------------------------------------------------------------------------------------
     # queries
@@ -389,38 +315,6 @@ class World:
             rel2 = ((east - zone.east_m) ** 2 + (north - zone.north_m) ** 2) / zone.radius_m**2
             total += zone.deviation_deg * np.clip(1.0 - rel2, 0.0, None) ** 2
         return total
-
-
-class RasterTooLarge(ConfigError):
-    """A world's raster would exceed `MAX_RASTER_CELLS`; `field` names the world.yaml cell size."""
-
-    def __init__(self, field: str, message: str) -> None:
-        super().__init__(message)
-        self.field = field
-
-
-def _fill_buffered_line(
-    image: npt.NDArray[np.uint8], grid: GridFrame, line: FloatArray, half_width_m: float, value: int
-) -> None:
-    """Set every cell whose centre lies within ``half_width_m`` of a polyline (round joints).
-
-    Distances are computed exactly, segment by segment, over each segment's bounding window.
-    """
-    res = grid.resolution_m
-    for a, b in itertools.pairwise(line):
-        lo = np.minimum(a, b) - half_width_m
-        hi = np.maximum(a, b) + half_width_m
-        c0 = max(math.floor((float(lo[0]) - grid.east_min_m) / res), 0)
-        c1 = min(math.floor((float(hi[0]) - grid.east_min_m) / res), grid.shape[1] - 1)
-        r0 = max(math.floor((grid.north_max_m - float(hi[1])) / res), 0)
-        r1 = min(math.floor((grid.north_max_m - float(lo[1])) / res), grid.shape[0] - 1)
-        east = grid.east_min_m + (np.arange(c0, c1 + 1) + 0.5) * res
-        north = grid.north_max_m - (np.arange(r0, r1 + 1) + 0.5) * res
-        pe, pn = east[None, :] - a[0], north[:, None] - a[1]
-        de, dn = b - a
-        t = np.clip((pe * de + pn * dn) / max(de * de + dn * dn, 1e-12), 0.0, 1.0)
-        inside = np.hypot(pe - t * de, pn - t * dn) <= half_width_m
-        image[r0 : r1 + 1, c0 : c1 + 1][inside] = value
 
 
 def _frozen(array: FloatArray) -> FloatArray:
