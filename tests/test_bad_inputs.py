@@ -135,7 +135,7 @@ CASES: dict[str, Case] = {
     ),
     "world_fine_raster": Case(
         RUN_WITH_WORLD,
-        f"{WORLD_YAML}:8:22: `raster_resolution_m`: 0.001 m cells over the world's 90 x 10 m (east x north)"
+        f"{WORLD_YAML}:8:22: 'raster_resolution_m': 0.001 m cells over the world's 90 x 10 m (east x north)"
         " make 90,000 x 10,000 cells, more than the 67,108,864 allowed: use larger cells",
     ),
     "world_far_obstacle": Case(

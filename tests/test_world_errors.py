@@ -58,18 +58,39 @@ def test_malformed_world_is_rejected_with_locations(case: str) -> None:
     assert [str(p) for p in raised.value.problems] == expected
 
 
-def test_route_problems_are_located_in_the_yaml(tmp_path: Path) -> None:
+def _straight_with(
+    tmp_path: Path, yaml_text: str | None = None, geojson_text: str | None = None
+) -> list[str]:
+    """The problems of the straight test world with either file replaced, paths relative to `tmp_path`."""
     straight = WORLDS / "straight"
-    text = (straight / "world.yaml").read_text().replace("default_route: line", "default_route: loop")
-    (tmp_path / "world.yaml").write_text(text.replace("  line: {", "  lane: {"))
-    (tmp_path / "world.geojson").write_text((straight / "world.geojson").read_text())
+    (tmp_path / "world.yaml").write_text(yaml_text or (straight / "world.yaml").read_text())
+    (tmp_path / "world.geojson").write_text(geojson_text or (straight / "world.geojson").read_text())
     with pytest.raises(WorldLoadError) as raised:
         load_world(tmp_path)
-    yaml_path = tmp_path.resolve() / "world.yaml"
-    assert [str(p) for p in raised.value.problems] == [
-        f"{yaml_path}:14:16: `default_route`: unknown route 'loop'; known: 'line'",
-        f"{yaml_path}:16:3: `starts.lane`: unknown route 'lane'; known: 'line'",
-        f"{yaml_path}:15:1: `starts`: missing a start pose for route 'line'",
+    return [str(p).removeprefix(f"{tmp_path.resolve()}/") for p in raised.value.problems]
+
+
+def test_route_problems_are_located_in_the_yaml(tmp_path: Path) -> None:
+    text = (
+        (WORLDS / "straight" / "world.yaml").read_text().replace("default_route: line", "default_route: loop")
+    )
+    assert _straight_with(tmp_path, yaml_text=text.replace("  line: {", "  lane: {")) == [
+        "world.yaml:14:16: 'default_route': unknown route 'loop'; known: 'line'",
+        "world.yaml:16:3: 'starts.lane': unknown route 'lane'; known: 'line'",
+        "world.yaml:15:1: 'starts': missing a start pose for route 'line'",
+    ]
+
+
+def test_waypoint_indices_must_run_0_to_n_minus_1_once_each(tmp_path: Path) -> None:
+    text = (WORLDS / "straight" / "world.geojson").read_text().replace('"index": 1', '"index": 0')
+    point = '{"type": "Feature", "properties": {"kind": "waypoint", "route": "line", "index": 3},'
+    text = text.replace(
+        "\n]}", f',\n{point} "geometry": {{"type": "Point", "coordinates": [-117.0, 33.0]}}}}\n]}}'
+    )
+    assert _straight_with(tmp_path, geojson_text=text) == [
+        "world.geojson:4:82: 'features[2].properties.index': route 'line' has waypoint index 0 twice",
+        "world.geojson:5:82: 'features[3].properties.index': route 'line': waypoint indices must run"
+        " 0..n-1, missing [1, 2]",
     ]
 
 

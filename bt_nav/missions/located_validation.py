@@ -7,7 +7,7 @@ and reported through `validation_problems`, so one field is named the same way i
 
 ```
 trees/x.yaml:5:20: 'control.rate_hz': Input should be less than or equal to 1000, actually: 1e12
-world.geojson:8:56: 'features[3].properties.width_m': Input should be greater than 0, actually: -2.0
+world.geojson:10:67: 'features[4].properties.width_m': Input should be greater than 0, actually: -2.0
 ```
 """
 
@@ -123,6 +123,14 @@ def item_problem(
     if kind in _MESSAGE_ONLY or not relative:
         return _at(doc, path, message if not relative else f"'{name}': {message}")
     return _at(doc, path, f"'{name}': {message}, actually: {short(item.get('input'))}")
+
+
+def field_problem(doc: LocatedDocument, path: DataPath, message: str, *, key: bool = False) -> LocatedProblem:
+    """A problem at the value (or, with `key`, the key) at `path`, worded as validation problems are.
+
+    For checks the models cannot make (one that needs another file): ``'a.b[0]': message``.
+    """
+    return _at(doc, path, f"'{dotted(path)}': {message}", key=key)
 
 
 def _at(doc: LocatedDocument, path: DataPath, message: str, *, key: bool = False) -> LocatedProblem:

@@ -25,6 +25,7 @@ import numpy.typing as npt
 
 from bt_nav.blackboard.mission import Waypoint
 from bt_nav.errors import ConfigError, LocatedProblem, WorldLoadError
+from bt_nav.missions.located_validation import field_problem
 from bt_nav.missions.yaml_source import SourceDocument
 from bt_nav.sim.world_files import BowlElevation, WorldConfig, extent_problem, read_world_yaml
 from bt_nav.sim.world_geojson import GpsZoneFeature, WorldFeatures, read_world_geojson
@@ -378,23 +379,23 @@ def _load_folder(folder: Path) -> World:
     try:
         return World(config, features)
     except RasterTooLarge as error:
-        raise WorldLoadError([LocatedProblem(doc.location((error.field,)), str(error))]) from None
+        raise WorldLoadError([field_problem(doc, (error.field,), str(error))]) from None
 
 
 def _check_routes(config: WorldConfig, doc: SourceDocument, features: WorldFeatures) -> None:
+    """world.yaml's routes must be the routes of world.geojson's waypoints (a check across the files)."""
     problems: list[LocatedProblem] = []
-
-    def at(key: tuple[str | int, ...], message: str, *, key_of: bool = False) -> None:
-        problems.append(LocatedProblem(doc.location(key, key=key_of), message))
-
     known = ", ".join(f"'{r}'" for r in features.routes) or "none (no waypoint features)"
     if config.default_route not in features.routes:
-        at(("default_route",), f"`default_route`: unknown route '{config.default_route}'; known: {known}")
+        message = f"unknown route '{config.default_route}'; known: {known}"
+        problems.append(field_problem(doc, ("default_route",), message))
     for name in config.starts:
         if name not in features.routes:
-            at(("starts", name), f"`starts.{name}`: unknown route '{name}'; known: {known}", key_of=True)
+            message = f"unknown route '{name}'; known: {known}"
+            problems.append(field_problem(doc, ("starts", name), message, key=True))
     for name in features.routes:
         if name not in config.starts:
-            at(("starts",), f"`starts`: missing a start pose for route '{name}'", key_of=True)
+            message = f"missing a start pose for route '{name}'"
+            problems.append(field_problem(doc, ("starts",), message, key=True))
     if problems:
         raise WorldLoadError(problems)

@@ -2,7 +2,7 @@
 
 The feature kinds and their properties are tabled in `bt_nav.sim.world_files`. The file is parsed by
 `bt_nav.sim.located_json` and validated like world.yaml and mission files, so a problem reads
-``world.geojson:8:56: 'features[3].properties.width_m': Input should be greater than 0, actually: -2.0``.
+``world.geojson:10:67: 'features[4].properties.width_m': Input should be greater than 0, actually: -2.0``.
 Every position must lie within `WORLD_EXTENT_M` of the world's reference point (checked against the
 frame passed in the validation context), so a stray feature cannot make the rasters that
 `bt_nav.sim.world` draws over the world's extent arbitrarily large.
@@ -21,7 +21,7 @@ from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationInf
 
 from bt_nav.errors import LocatedProblem, WorldLoadError
 from bt_nav.geo import LocalFrame
-from bt_nav.missions.located_validation import LocatedDocument, validate_located
+from bt_nav.missions.located_validation import LocatedDocument, field_problem, validate_located
 from bt_nav.sim.located_json import read_json
 from bt_nav.sim.world_files import FrameSpec, NonNegative, Positive, extent_problem
 
@@ -346,19 +346,19 @@ def _route_problems(
     numbers = [n for n, f in enumerate(collection.features) if isinstance(f.properties, WaypointProperties)]
     for number, wp in zip(numbers, features.waypoints, strict=True):
         seen = by_route.setdefault(wp.route, {})
-        at = doc.location(("features", number, "properties", "index"))
         if wp.index in seen:
-            problems.append(LocatedProblem(at, f"route '{wp.route}': duplicate waypoint index {wp.index}"))
+            message = f"route '{wp.route}' has waypoint index {wp.index} twice"
+            problems.append(field_problem(doc, ("features", number, "properties", "index"), message))
         seen[wp.index] = wp
         where[(wp.route, wp.index)] = number
     for name, points in by_route.items():
         missing = sorted(set(range(max(points) + 1)) - set(points))
         if missing:
-            last = doc.location(("features", where[(name, max(points))], "properties", "index"))
+            last = ("features", where[(name, max(points))], "properties", "index")
             shown = ", ".join(map(str, missing[:10])) + (
                 f", ... ({len(missing)} in all)" if missing[10:] else ""
             )
             message = f"route '{name}': waypoint indices must run 0..n-1, missing [{shown}]"
-            problems.append(LocatedProblem(last, message))
+            problems.append(field_problem(doc, last, message))
         features.routes[name] = tuple(points[i] for i in sorted(points))
     return problems

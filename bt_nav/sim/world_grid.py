@@ -89,7 +89,10 @@ class TerrainRaster:
 
 
 class RasterTooLarge(ConfigError):
-    """A world's raster would exceed `MAX_RASTER_CELLS`; `field` names the world.yaml cell size."""
+    """A world's raster would exceed `MAX_RASTER_CELLS`; `field` names the world.yaml cell size.
+
+    The message says why, without the field's name: the world's loader locates it at the field.
+    """
 
     def __init__(self, field: str, message: str) -> None:
         super().__init__(message)
@@ -132,7 +135,7 @@ def grid_over(bounds_m: tuple[float, float, float, float], resolution_m: float, 
     if rows * cols > MAX_RASTER_CELLS[field]:
         raise RasterTooLarge(
             field,
-            f"`{field}`: {resolution_m:g} m cells over the world's {e1 - e0:,.0f} x {n1 - n0:,.0f} m"
+            f"{resolution_m:g} m cells over the world's {e1 - e0:,.0f} x {n1 - n0:,.0f} m"
             f" (east x north) make {cols:,} x {rows:,} cells, more than the {MAX_RASTER_CELLS[field]:,}"
             " allowed: use larger cells",
         )
