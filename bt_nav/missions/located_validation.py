@@ -6,7 +6,7 @@ read by `bt_nav.missions.yaml_source`, JSON by `bt_nav.sim.located_json`, Groot2
 and reported through `validation_problems`, so one field is named the same way in every format:
 
 ```
-trees/x.yaml:5:20: 'control.rate_hz': Input should be less than or equal to 1000, actually: 1e12
+trees/x.yaml:5:20: 'control.rate_hz': Input should be less than or equal to 1000, actually: 2000.0
 world.geojson:10:67: 'features[4].properties.width_m': Input should be greater than 0, actually: -2.0
 ```
 """
@@ -60,21 +60,17 @@ def validate_located(
     model: type[M],
     doc: LocatedDocument,
     problems: list[LocatedProblem],
-    *,
-    data: object = None,
-    base: DataPath = (),
-    subject: Subject | None = None,
     context: Mapping[str, object] | None = None,
 ) -> M | None:
-    """Validate `data` (the document's data when None), found at `base`, with `model`.
+    """Validate the document's data with `model` (`context` is passed to its validators).
 
     Returns:
         The model, or None after adding one located problem per validation error to `problems`.
     """
     try:
-        return model.model_validate(doc.data if data is None else data, context=context)
+        return model.model_validate(doc.data, context=context)
     except ValidationError as error:
-        problems.extend(validation_problems(error, doc, model, base, subject or Subject()))
+        problems.extend(validation_problems(error, doc, model, (), Subject()))
         return None
 
 
@@ -120,9 +116,9 @@ def item_problem(
         tag, expected = str(item["ctx"]["tag"]), str(item["ctx"]["expected_tags"])
         hint = did_you_mean(tag, [t.strip("'") for t in expected.split(", ")])
         return _at(doc, (*path, tag_key), f"'{tagged}': unknown {tag_key} '{tag}'{hint}; known: {expected}")
-    if kind in _MESSAGE_ONLY or not relative:
-        return _at(doc, path, message if not relative else f"'{name}': {message}")
-    return _at(doc, path, f"'{name}': {message}, actually: {short(item.get('input'))}")
+    if kind not in _MESSAGE_ONLY:
+        message += f", actually: {short(item.get('input'))}"
+    return _at(doc, path, f"'{name}': {message}" if relative else message)
 
 
 def field_problem(doc: LocatedDocument, path: DataPath, message: str, *, key: bool = False) -> LocatedProblem:
