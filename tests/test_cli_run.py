@@ -56,10 +56,12 @@ def test_live_view_in_a_terminal_shows_tree_and_telemetry_and_writes_logs(tmp_pa
     for node in ("Mission", "ObstacleReflex", "PatienceTimeout", "GoToWaypoint", "ChooseShortcut"):
         assert node in screen
     assert "RUNNING" in screen or "SUCCESS" in screen
-    assert "p(wait" in screen and "energy" in screen.lower()
+    assert "p(wait" in screen and "on target" in screen and "last draw" in screen
     for name in ("events.jsonl", "summary.json", "summary.csv", "track.gpx", "trial.geojson"):
         assert (out / name).stat().st_size > 0
     assert json.loads((out / "summary.json").read_text())["complete"] is True
+    plain = re.sub(r"\x1b\[[0-9;?]*[A-Za-z]", "", screen)
+    assert len(re.findall(r"complete after \d+(\.\d)? s", plain)) == 1  # one closing line, not two
 
 
 def test_off_a_terminal_it_prints_one_line_per_event(tmp_path: Path) -> None:
@@ -69,6 +71,8 @@ def test_off_a_terminal_it_prints_one_line_per_event(tmp_path: Path) -> None:
     lines = done.stdout.splitlines()
     assert any("arrival" in line for line in lines)
     assert "\x1b[" not in done.stdout
+    assert re.fullmatch(r"encinitas_high: complete after \d+ s; reached 10 of 10, skipped 0; "
+                        r"driven \d+ m, \d+ J; logs in .*run", lines[-1])  # fmt: skip
 
 
 def test_bad_options_exit_2_with_one_plain_line(tmp_path: Path) -> None:

@@ -140,7 +140,6 @@ def test_the_final_frame_shows_the_outcome(captures: Captures, size: tuple[int, 
     assert "Mission SUCCESS" in text and "MissionComplete SUCCESS" in text and "Stop SUCCESS" in text
     _check_telemetry_whole(text)
     assert "10 reached, 0 skipped of 10" in text
-    assert text.splitlines()[-1].startswith("mission complete after 330.0 s: reached 10 of 10, skipped 0")
 
 
 def _doc_blocks(path: Path) -> dict[str, str]:

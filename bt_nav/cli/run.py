@@ -87,8 +87,9 @@ def run(
         log.close()
     summary = summaries[0]
     console.print(
-        f"{plan.mission.name}: {result.reason} after {result.elapsed_s:.0f} s; reached {summary['reached']}, "
-        f"skipped {summary['skipped']}; energy {summary['energy_j']:.0f} J; logs in {run_dir}",
+        f"{plan.mission.name}: {result.reason} after {result.elapsed_s:.0f} s; reached {summary['reached']} "
+        f"of {len(plan.waypoints)}, skipped {summary['skipped']}; driven {summary['distance_m']:.0f} m, "
+        f"{summary['energy_j']:.0f} J; logs in {run_dir}",
         markup=False, highlight=False, soft_wrap=True,
     )  # fmt: skip
     if not result.complete:

@@ -20,14 +20,14 @@ from bt_nav.blackboard.events import Event
 from bt_nav.clock import Clock, WallClock
 from bt_nav.runner import StepRecord
 from bt_nav.view.feed import EventFeed, render_event_line
-from bt_nav.view.render import closing_summary, render_view
+from bt_nav.view.render import render_view
 from bt_nav.view.state import ViewSampler
 
 MISSION_EVENTS = frozenset(
     {"mission_start", "arrival", "skip", "shortcut", "obstacle", "mission_complete", "mission_end"}
 )
 """Events that redraw the view at once; others (commands, patience draws) wait for the next redraw."""
-MISSION_START, MISSION_END = "mission_start", "mission_end"
+MISSION_END = "mission_end"
 _TIME_TOLERANCE_S = 1e-6  # clock times summed from 0.1 s periods drift by ~1e-15 s
 
 
@@ -56,8 +56,6 @@ class LiveView:
         self.wall_clock = wall_clock or WallClock()
         self.refreshes = 0
         self.feed = EventFeed()
-        self._start_s = 0.0
-        self._end: Event | None = None
         self._step: StepRecord | None = None
         self._last_refresh_s: float | None = None
         self._live = Live(console=console, auto_refresh=False) if console.is_terminal else None
@@ -85,10 +83,6 @@ class LiveView:
             self.console.print(line, markup=False, highlight=False, soft_wrap=True)
             return
         self.feed.add(event, names)
-        if event.name == MISSION_START:
-            self._start_s = event.t_s
-        if event.name == MISSION_END:
-            self._end = event
         if event.name in MISSION_EVENTS:
             self._redraw()
 
@@ -101,13 +95,12 @@ class LiveView:
             self._redraw()
 
     def frame(self) -> RenderableType | None:
-        """The view of the latest step at the console's size, with the closing summary once ended."""
+        """The view of the latest step at the console's size (the CLI prints the run's one closing line)."""
         if self._step is None:
             return None
         state = self.sampler.sample(self._step)
-        footer = () if self._end is None else (closing_summary(state, self._end, self._start_s),)
         size = (self.console.size.width, self.console.size.height)
-        return render_view(state, self.feed.lines, size, footer)
+        return render_view(state, self.feed.lines, size)
 
     def _redraw(self) -> None:
         frame = self.frame()
