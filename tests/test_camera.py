@@ -70,6 +70,20 @@ def test_frames_vary_but_repeat_per_seed(straight: World) -> None:
     assert road != grass
 
 
+def test_a_frame_is_the_same_whether_or_not_the_frames_before_it_were_rendered(straight: World) -> None:
+    poses = [Pose(-30.0 + 2.0 * k, 0.0, 90.0 + 5.0 * k) for k in range(4)]
+    camera, skipping = Camera(straight, seed=5), Camera(straight, seed=5)
+    rendered = [camera.render(pose) for pose in poses]
+    taken = [skipping.capture(pose) for pose in poses]
+    last_image, last_mask = taken[-1]()  # only the last frame rendered
+    assert np.array_equal(last_image, rendered[-1][0]) and np.array_equal(last_mask, rendered[-1][1])
+    again_image, _ = taken[-1]()
+    assert np.array_equal(again_image, last_image)  # rendering a taken frame again gives the same pixels
+    first_image, _ = taken[0]()  # and an earlier one rendered late is the frame it was
+    assert np.array_equal(first_image, rendered[0][0])
+    assert not np.array_equal(rendered[-2][0], rendered[-1][0])
+
+
 def test_people_on_the_path_hide_it_and_are_not_road(straight: World) -> None:
     pose = Pose(-30.0, 0.0, 90.0)
     crowd = Camera(straight, seed=4, people_per_km=300.0)

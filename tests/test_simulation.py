@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 import pytest
 from sim_world import FlatWorld, Pose
@@ -204,14 +206,20 @@ def test_snapshot_carries_sonar_metres_odometry_and_truth() -> None:
     assert snapshot.truth["on_sidewalk"] == 1.0
 
 
-def test_camera_frames_come_at_the_camera_period() -> None:
+def test_camera_frames_come_at_the_camera_period_and_render_only_when_looked_at() -> None:
     class FakeCamera:
         def __init__(self) -> None:
             self.poses: list[object] = []
+            self.renders = 0
 
-        def render(self, pose: object) -> tuple[np.ndarray, np.ndarray]:
+        def capture(self, pose: object) -> Callable[[], tuple[np.ndarray, np.ndarray]]:
             self.poses.append(pose)
-            return np.zeros((120, 160, 3), np.uint8), np.zeros((120, 160), bool)
+
+            def develop() -> tuple[np.ndarray, np.ndarray]:
+                self.renders += 1
+                return np.zeros((120, 160, 3), np.uint8), np.zeros((120, 160), bool)
+
+            return develop
 
     camera = FakeCamera()
     clock = SimClock()
@@ -219,9 +227,11 @@ def test_camera_frames_come_at_the_camera_period() -> None:
     for _ in range(10):
         clock.advance(0.1)
         frame = driver.read().camera
-    assert frame is not None and frame.image_rgb.shape == (120, 160, 3)
-    assert len(camera.poses) == 3  # at 0.0, 0.4 and 0.8 s
-    assert frame.time_s == pytest.approx(0.8)
+    assert len(camera.poses) == 3  # taken at 0.0, 0.4 and 0.8 s
+    assert frame is not None and frame.time_s == pytest.approx(0.8)
+    assert camera.renders == 0  # nothing looked at the pixels yet
+    assert frame.image_rgb.shape == (120, 160, 3) and frame.road_mask is not None
+    assert camera.renders == 1  # the frame looked at, once however often
 
 
 def test_sensor_periods_must_be_whole_physics_steps() -> None:

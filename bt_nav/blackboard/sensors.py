@@ -6,8 +6,15 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:  # only the camera frame's annotations name numpy; commands that never see one skip it
+    from collections.abc import Callable
+
     import numpy as np
     import numpy.typing as npt
+
+    Pixels = tuple[npt.NDArray[np.uint8], npt.NDArray[np.bool_] | None]
+    """A frame's RGB image and, where known, its road mask."""
+    Develop = Callable[[], Pixels]
+    """Renders a taken frame's pixels."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -61,9 +68,12 @@ class SonarRanges:
     time_s: float
 
 
-@dataclass(frozen=True, slots=True)
 class CameraFrame:
-    """One forward camera image.
+    """One forward camera image; a simulator's frame is rendered when first looked at, not when taken.
+
+    A camera on the robot hands over its pixels (the constructor); a simulated camera hands over the
+    call that renders them (`deferred`), so frames that no behaviour reads cost nothing. Either way the
+    frame is read-only and its pixels are the same whenever they are read.
 
     Args:
         image_rgb: Height x width x 3 uint8 array.
@@ -71,9 +81,47 @@ class CameraFrame:
         road_mask: Ground-truth road mask (height x width bool) where a simulator knows it.
     """
 
-    image_rgb: npt.NDArray[np.uint8]
-    time_s: float
-    road_mask: npt.NDArray[np.bool_] | None = None
+    __slots__ = ("_pixels", "_time_s")
+
+    def __init__(
+        self,
+        image_rgb: npt.NDArray[np.uint8],
+        time_s: float,
+        road_mask: npt.NDArray[np.bool_] | None = None,
+    ) -> None:
+        self._time_s = time_s
+        self._pixels: Pixels | Develop = (image_rgb, road_mask)
+
+    @classmethod
+    def deferred(cls, time_s: float, develop: Develop) -> CameraFrame:
+        """A frame taken at `time_s` whose image and mask `develop` renders on first access (once)."""
+        frame = cls.__new__(cls)
+        frame._time_s, frame._pixels = time_s, develop
+        return frame
+
+    @property
+    def time_s(self) -> float:
+        """Clock time of the capture, in seconds."""
+        return self._time_s
+
+    @property
+    def image_rgb(self) -> npt.NDArray[np.uint8]:
+        """Height x width x 3 uint8 array."""
+        return self._developed()[0]
+
+    @property
+    def road_mask(self) -> npt.NDArray[np.bool_] | None:
+        """Ground-truth road mask (height x width bool) where a simulator knows it."""
+        return self._developed()[1]
+
+    def __repr__(self) -> str:
+        state = "not rendered yet" if callable(self._pixels) else "rendered"
+        return f"CameraFrame(time_s={self._time_s!r}, {state})"
+
+    def _developed(self) -> Pixels:
+        if callable(self._pixels):
+            self._pixels = self._pixels()
+        return self._pixels
 
 
 @dataclass(frozen=True, slots=True)

@@ -137,7 +137,5 @@ class SimDriver:
         return SonarRanges(left, centre, right, time_s)
 
     def _camera(self) -> CameraFrame | None:
-        image = self.simulation.camera_image
-        if image is None:
-            return None
-        return CameraFrame(image.image_rgb, image.time_s, image.road_mask)
+        """The latest frame, rendered only when a reader (a behaviour, a log) first looks at its pixels."""
+        return self.simulation.camera_image

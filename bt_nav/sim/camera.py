@@ -10,27 +10,35 @@ applies exposure, white balance, motion blur, noise and a tone curve. Per-camera
 haze, shadow strength, lens) come from the camera's seed, so a road segmenter trained on these
 frames must generalise rather than match colours.
 
+`capture` takes a frame (the pose and the lens's per-frame draws) and hands back the call that renders
+it, so a simulation renders only the frames something looks at: a frame's pixels do not depend on
+whether the frames before it were rendered.
+
 Frame conventions: pixel (row v, column u), row 0 at the top; the camera looks along the robot's
 heading, ``height_m`` above the ground, pitched down by ``pitch_deg``; ``fov_deg`` is horizontal.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 import zlib
+from collections.abc import Callable
 
 import cv2
 import numpy as np
 import numpy.typing as npt
 
 from bt_nav.sim.ground_texture import world_ground
-from bt_nav.sim.lens import Lens
+from bt_nav.sim.lens import Lens, Shutter
 from bt_nav.sim.scene import Primitives, box_corners, place_people, shadow_polygons, world_objects, world_sun
 from bt_nav.sim.world import SUBPIXEL_BITS, FloatArray, Pose, World
 
 Image = npt.NDArray[np.uint8]
 Mask = npt.NDArray[np.bool_]
 Frame = npt.NDArray[np.float32]
+Develop = Callable[[], tuple[Image, Mask]]
+"""Renders one taken frame: its RGB image and road mask."""
 
 _HAZE_M = 70.0  # distance at which haze hides 63 % of the scene (assumed hazy coastal air)
 _NEAR_M = 0.15  # objects nearer the lens than this are not drawn
@@ -151,7 +159,7 @@ class Camera:
         return result
 
     def render(self, pose: Pose) -> tuple[Image, Mask]:
-        """Render one frame.
+        """Take and render one frame.
 
         Args:
             pose: The robot's pose (the camera looks along its heading).
@@ -160,9 +168,20 @@ class Camera:
             The RGB image (H x W x 3, uint8) and the road mask (H x W, bool): True where the pixel
             sees paved ground (terrain class ``sidewalk``) within range, not hidden by an object.
         """
+        return self.capture(pose)()
+
+    def capture(self, pose: Pose) -> Develop:
+        """Take one frame at `pose` now; the call returned renders it.
+
+        The lens's draws for the frame are taken now, so the call gives the pixels `render` would have
+        given here, whenever and however many times it is called.
+        """
+        return functools.partial(self._develop, pose, self.lens.draw())
+
+    def _develop(self, pose: Pose, shutter: Shutter) -> tuple[Image, Mask]:
         frame, occluded, ids = self._scene(pose)
         mask = (ids == self.world.sidewalk_id) & self._ground & (occluded == 0)
-        return self.lens.expose(frame), np.asarray(mask, dtype=np.bool_)
+        return self.lens.develop(frame, shutter), np.asarray(mask, dtype=np.bool_)
 
     def occlusion(self, pose: Pose) -> Mask:
         """Where a standing object hides the ground (H x W bool); uses none of the camera's randomness."""

@@ -3,12 +3,15 @@
 Auto-exposure and white balance drift from frame to frame (a first-order autoregressive walk), the
 robot's shaking smears some frames along a random, mostly horizontal line, and sensor noise has a
 shot (signal-dependent) and a read part. Everything is drawn from the generator the camera passes in,
-so the same seed gives the same frames.
+so the same seed gives the same frames. A frame's draws (`Shutter`) are taken when the frame is taken
+and applied when it is rendered, so a simulator may render only the frames something looks at and
+still give every frame exactly the pixels it would have had.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import cv2
 import numpy as np
@@ -23,6 +26,23 @@ _TEMPERATURE_SIGMA = 0.08  # red-versus-blue gain spread of white balance
 _TINT_SIGMA = 0.03  # green gain spread
 _BLUR_SHARE = 0.5  # share of frames smeared by motion
 _BLUR_MAX_PX = 6.0  # longest smear, pixels
+
+
+@dataclass(frozen=True, slots=True)
+class Shutter:
+    """One frame's share of the lens's randomness, drawn when the frame is taken.
+
+    Args:
+        gains: Exposure times white balance, per RGB channel.
+        smear: Motion-blur kernel (None: a sharp frame).
+        noise_row: Top row of the frame's patch of the noise bank.
+        noise_col: Left column of that patch.
+    """
+
+    gains: Frame
+    smear: Frame | None
+    noise_row: int
+    noise_col: int
 
 
 class Lens:
@@ -47,18 +67,24 @@ class Lens:
         self._noise_bank = rng.normal(0.0, 1.0, size=(2 * height, 2 * width, 3)).astype(np.float32)
         self._state = rng.normal(0.0, 1.0, size=3)  # exposure, temperature, tint, in standard units
 
-    def expose(self, radiance: Frame) -> Image:
-        """One frame (H x W x 3 float, 0-255 scene levels) as the camera records it, uint8 RGB."""
+    def draw(self) -> Shutter:
+        """Take the next frame's draws: advance the exposure and white-balance walk, blur, noise patch."""
         rng = self.rng
         self._state = _DRIFT * self._state + math.sqrt(1.0 - _DRIFT**2) * rng.normal(0.0, 1.0, size=3)
         exposure, temperature, tint = self._state * (_EXPOSURE_SIGMA, _TEMPERATURE_SIGMA, _TINT_SIGMA)
         gains = math.exp(exposure) * np.array(
             [1.0 + temperature, 1.0 + tint, 1.0 - temperature], dtype=np.float32
         )
-        frame = radiance * (self._vignette * gains)
-        if rng.random() < _BLUR_SHARE:
-            frame = np.asarray(cv2.filter2D(frame, -1, self._smear(rng)), dtype=np.float32)
+        smear = self._smear(rng) if rng.random() < _BLUR_SHARE else None
         row, col = int(rng.integers(0, self.height)), int(rng.integers(0, self.width))
+        return Shutter(gains, smear, row, col)
+
+    def develop(self, radiance: Frame, shutter: Shutter) -> Image:
+        """A frame's radiance (H x W x 3 float, 0-255 levels) as recorded with its `shutter`: uint8 RGB."""
+        frame = radiance * (self._vignette * shutter.gains)
+        if shutter.smear is not None:
+            frame = np.asarray(cv2.filter2D(frame, -1, shutter.smear), dtype=np.float32)
+        row, col = shutter.noise_row, shutter.noise_col
         noise = self._noise_bank[row : row + self.height, col : col + self.width]
         frame += noise * (self._read_noise + self._shot_noise * np.sqrt(np.maximum(frame, 0.0)))
         return np.asarray(cv2.LUT(np.clip(frame, 0.0, 255.0).astype(np.uint8), self._curve), dtype=np.uint8)

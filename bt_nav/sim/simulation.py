@@ -34,7 +34,7 @@ Arguments:
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, Literal, Protocol
 
@@ -43,6 +43,7 @@ import numpy.typing as npt
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from bt_nav.blackboard.command import MotorCommand
+from bt_nav.blackboard.sensors import CameraFrame
 from bt_nav.errors import ConfigError
 from bt_nav.geo import declination_deg
 from bt_nav.sim import compass, gps, sonar
@@ -674,10 +675,13 @@ def _terrain_table(world: WorldModel) -> kinematics.TerrainTable:
 
 
 class CameraModel(Protocol):
-    """A forward camera that renders a frame at a pose (S1's `bt_nav.sim.camera.Camera`)."""
+    """A forward camera that takes a frame at a pose now and renders it later (`bt_nav.sim.camera.Camera`)."""
 
-    def render(self, pose: Any) -> tuple[npt.NDArray[np.uint8], npt.NDArray[np.bool_]]:
-        """RGB image (H x W x 3, uint8) and ground-truth road mask (H x W, bool) at a pose."""
+    def capture(self, pose: Any) -> Callable[[], tuple[npt.NDArray[np.uint8], npt.NDArray[np.bool_]]]:
+        """Take a frame at a pose; the call returned renders it, the same pixels whenever called.
+
+        The pixels are the RGB image (H x W x 3, uint8) and the ground-truth road mask (H x W, bool).
+        """
         ...
 
 
@@ -715,21 +719,6 @@ class GpsReading:
     count: int
 
 
-@dataclass(frozen=True, slots=True)
-class CameraImage:
-    """A rendered camera frame.
-
-    Args:
-        image_rgb: H x W x 3 uint8 image.
-        road_mask: H x W ground-truth road mask.
-        time_s: Simulated time of capture, s.
-    """
-
-    image_rgb: npt.NDArray[np.uint8]
-    road_mask: npt.NDArray[np.bool_]
-    time_s: float
-
-
 class Simulation:
     """One robot in a world: a `BatchSimulation` of one, with scalar read-outs and an optional camera.
 
@@ -753,7 +742,8 @@ class Simulation:
     ) -> None:
         self.batch = BatchSimulation(world, route_name, robot, sensors, seeds=(seed,))
         self.camera = camera
-        self.camera_image: CameraImage | None = None
+        self.camera_image: CameraFrame | None = None
+        """The latest frame, taken every ``camera_period_s``; rendered only if something looks at it."""
         self._lookup = _TerrainLookup.of(world)
         self._gps_reading: GpsReading | None = None
         self._render_camera()
@@ -800,8 +790,7 @@ class Simulation:
             return
         last = self.camera_image
         if last is None or self.time_s >= last.time_s + self.batch.sensors.camera_period_s - _TIME_EPS:
-            rgb, mask = self.camera.render(self.pose)
-            self.camera_image = CameraImage(rgb, mask, self.time_s)
+            self.camera_image = CameraFrame.deferred(self.time_s, self.camera.capture(self.pose))
 
     @property
     def pose(self) -> TruePose:
