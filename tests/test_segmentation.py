@@ -44,6 +44,12 @@ def test_enet_keeps_the_frame_size_and_gives_one_logit_per_pixel() -> None:
     assert sum(p.numel() for p in net.parameters()) < 100_000
 
 
+def test_the_initial_blocks_pooling_gives_what_torchs_max_pool_gives() -> None:
+    frames = torch.from_numpy(np.random.default_rng(0).integers(0, 4, (2, 3, 120, 160)).astype(np.float32))
+    pooled = segmentation.max_pool_2x2(frames)  # few levels: most windows hold a tied maximum
+    assert torch.equal(pooled, torch.nn.functional.max_pool2d(frames, 2))
+
+
 def test_frame_sides_must_be_divisible_by_8() -> None:
     with pytest.raises(ConfigError, match="divisible by 8"):
         SegmenterConfig(width=100, height=120)

@@ -101,6 +101,8 @@ class Camera:
         along = math.cos(self.pitch_rad) - self._y * math.sin(self.pitch_rad)
         horizontal = np.hypot(self._x, along)
         self._below = s > 0
+        self._sky_rows = int(np.count_nonzero(~self._below[:, 0]))
+        """Rows above the horizon (the camera does not roll, so the horizon is a row boundary)."""
         with np.errstate(divide="ignore"):
             distance = np.where(
                 self._below, self.height_m * horizontal / np.where(self._below, s, 1.0), np.inf
@@ -203,10 +205,13 @@ class Camera:
         )
         light = np.ascontiguousarray(ground[:, :, 3], dtype=np.uint8)
         self._draw_people_shadows(light, pose)
-        shade = 1.0 - np.float32(self.shadow_strength / 255.0) * (255.0 - light.astype(np.float32))
-        frame = ground[:, :, :3].astype(np.float32) * shade[:, :, None]
-        frame += (self.haze - frame) * self._haze_weight
-        frame[~self._below] = self._sky_colours(pose)
+        frame = np.empty((self.height, self.width, 3), dtype=np.float32)
+        sky = self._sky_rows  # the rows above the horizon see only sky: shade and haze the rest
+        frame[:sky] = self._sky_colours(pose).reshape(sky, self.width, 3)
+        seen = frame[sky:]
+        shade = 1.0 - np.float32(self.shadow_strength / 255.0) * (255.0 - light[sky:].astype(np.float32))
+        np.multiply(ground[sky:, :, :3], shade[:, :, None], out=seen)
+        seen += (self.haze - seen) * self._haze_weight[sky:]
         occluded = np.zeros((self.height, self.width), dtype=np.uint8)
         self._draw_objects(frame, occluded, pose)
         return frame, occluded, np.asarray(ids, dtype=np.uint8)
@@ -236,9 +241,9 @@ class Camera:
 
     def _draw_people_shadows(self, light: npt.NDArray[np.uint8], pose: Pose) -> None:
         """The people's shadows (cast by the world's sun) into the warped sunlight channel."""
-        for polygons, block in self._people_shadows:
-            centres = polygons.mean(axis=1) - (pose.east_m, pose.north_m)
-            near = polygons[np.hypot(centres[:, 0], centres[:, 1]) < 0.5 * _DRAW_RANGE_M]
+        for polygons, centres, block in self._people_shadows:
+            gap = centres - (pose.east_m, pose.north_m)
+            near = polygons[np.hypot(gap[:, 0], gap[:, 1]) < 0.5 * _DRAW_RANGE_M]
             u, v, depth = self._camera_coords(
                 pose, np.concatenate([near, np.zeros((*near.shape[:2], 1))], axis=2)
             )
@@ -269,8 +274,8 @@ class Camera:
         columns = objects.columns
         ahead = (columns[:, 0] - pose.east_m) * math.sin(psi) + (columns[:, 1] - pose.north_m) * math.cos(psi)
         top = np.minimum(columns[:, 4], self.height_m + (ahead * ct - _NEAR_M) / st)  # clipped at the lens
-        shown = columns[self._in_view(columns[:, :3], pose) & (top > columns[:, 3])]
-        top = top[self._in_view(columns[:, :3], pose) & (top > columns[:, 3])]
+        visible = self._in_view(columns[:, :3], pose) & (top > columns[:, 3])
+        shown, top = columns[visible], top[visible]
         edge = shown[:, 2:3] * np.array([math.cos(psi), -math.sin(psi)])
         quads = np.empty((len(shown), 4, 3))
         for corner, (sign, high) in enumerate(((-1, False), (1, False), (1, True), (-1, True))):
@@ -328,9 +333,10 @@ def _fixed(u: FloatArray, v: FloatArray) -> npt.NDArray[np.int32]:
     return np.rint(np.stack([u, v], axis=-1) * _SCALE).astype(np.int32)
 
 
-def _grouped(polygons: list[tuple[FloatArray, float]]) -> list[tuple[FloatArray, float]]:
-    """Polygons of one vertex count and one darkness stacked into arrays (K, N, 2), for vectorised drawing."""
+def _grouped(polygons: list[tuple[FloatArray, float]]) -> list[tuple[FloatArray, FloatArray, float]]:
+    """Polygons of one vertex count and one darkness stacked (K, N, 2), with centres (K, 2), for drawing."""
     groups: dict[tuple[int, float], list[FloatArray]] = {}
     for polygon, block in polygons:
         groups.setdefault((len(polygon), block), []).append(polygon)
-    return [(np.stack(group), block) for (_, block), group in groups.items()]
+    stacked = [(np.stack(group), block) for (_, block), group in groups.items()]
+    return [(group, group.mean(axis=1), block) for group, block in stacked]

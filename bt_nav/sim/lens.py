@@ -86,8 +86,13 @@ class Lens:
             frame = np.asarray(cv2.filter2D(frame, -1, shutter.smear), dtype=np.float32)
         row, col = shutter.noise_row, shutter.noise_col
         noise = self._noise_bank[row : row + self.height, col : col + self.width]
-        frame += noise * (self._read_noise + self._shot_noise * np.sqrt(np.maximum(frame, 0.0)))
-        return np.asarray(cv2.LUT(np.clip(frame, 0.0, 255.0).astype(np.uint8), self._curve), dtype=np.uint8)
+        spread = np.sqrt(np.maximum(frame, 0.0))  # noise * (read + shot * sqrt(max(frame, 0))), in place
+        spread *= self._shot_noise
+        spread += self._read_noise
+        spread *= noise
+        frame += spread
+        np.clip(frame, 0.0, 255.0, out=frame)
+        return np.asarray(cv2.LUT(frame.astype(np.uint8), self._curve), dtype=np.uint8)
 
     @staticmethod
     def _smear(rng: np.random.Generator) -> npt.NDArray[np.float32]:
