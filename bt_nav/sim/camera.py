@@ -10,27 +10,35 @@ applies exposure, white balance, motion blur, noise and a tone curve. Per-camera
 haze, shadow strength, lens) come from the camera's seed, so a road segmenter trained on these
 frames must generalise rather than match colours.
 
+`capture` takes a frame (the pose and the lens's per-frame draws) and hands back the call that renders
+it, so a simulation renders only the frames something looks at: a frame's pixels do not depend on
+whether the frames before it were rendered.
+
 Frame conventions: pixel (row v, column u), row 0 at the top; the camera looks along the robot's
 heading, ``height_m`` above the ground, pitched down by ``pitch_deg``; ``fov_deg`` is horizontal.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 import zlib
+from collections.abc import Callable
 
 import cv2
 import numpy as np
 import numpy.typing as npt
 
 from bt_nav.sim.ground_texture import world_ground
-from bt_nav.sim.lens import Lens
+from bt_nav.sim.lens import Lens, Shutter
 from bt_nav.sim.scene import Primitives, box_corners, place_people, shadow_polygons, world_objects, world_sun
 from bt_nav.sim.world import SUBPIXEL_BITS, FloatArray, Pose, World
 
 Image = npt.NDArray[np.uint8]
 Mask = npt.NDArray[np.bool_]
 Frame = npt.NDArray[np.float32]
+Develop = Callable[[], tuple[Image, Mask]]
+"""Renders one taken frame: its RGB image and road mask."""
 
 _HAZE_M = 70.0  # distance at which haze hides 63 % of the scene (assumed hazy coastal air)
 _NEAR_M = 0.15  # objects nearer the lens than this are not drawn
@@ -93,6 +101,8 @@ class Camera:
         along = math.cos(self.pitch_rad) - self._y * math.sin(self.pitch_rad)
         horizontal = np.hypot(self._x, along)
         self._below = s > 0
+        self._sky_rows = int(np.count_nonzero(~self._below[:, 0]))
+        """Rows above the horizon (the camera does not roll, so the horizon is a row boundary)."""
         with np.errstate(divide="ignore"):
             distance = np.where(
                 self._below, self.height_m * horizontal / np.where(self._below, s, 1.0), np.inf
@@ -151,7 +161,7 @@ class Camera:
         return result
 
     def render(self, pose: Pose) -> tuple[Image, Mask]:
-        """Render one frame.
+        """Take and render one frame.
 
         Args:
             pose: The robot's pose (the camera looks along its heading).
@@ -160,9 +170,20 @@ class Camera:
             The RGB image (H x W x 3, uint8) and the road mask (H x W, bool): True where the pixel
             sees paved ground (terrain class ``sidewalk``) within range, not hidden by an object.
         """
+        return self.capture(pose)()
+
+    def capture(self, pose: Pose) -> Develop:
+        """Take one frame at `pose` now; the call returned renders it.
+
+        The lens's draws for the frame are taken now, so the call gives the pixels `render` would have
+        given here, whenever and however many times it is called.
+        """
+        return functools.partial(self._develop, pose, self.lens.draw())
+
+    def _develop(self, pose: Pose, shutter: Shutter) -> tuple[Image, Mask]:
         frame, occluded, ids = self._scene(pose)
         mask = (ids == self.world.sidewalk_id) & self._ground & (occluded == 0)
-        return self.lens.expose(frame), np.asarray(mask, dtype=np.bool_)
+        return self.lens.develop(frame, shutter), np.asarray(mask, dtype=np.bool_)
 
     def occlusion(self, pose: Pose) -> Mask:
         """Where a standing object hides the ground (H x W bool); uses none of the camera's randomness."""
@@ -184,10 +205,13 @@ class Camera:
         )
         light = np.ascontiguousarray(ground[:, :, 3], dtype=np.uint8)
         self._draw_people_shadows(light, pose)
-        shade = 1.0 - np.float32(self.shadow_strength / 255.0) * (255.0 - light.astype(np.float32))
-        frame = ground[:, :, :3].astype(np.float32) * shade[:, :, None]
-        frame += (self.haze - frame) * self._haze_weight
-        frame[~self._below] = self._sky_colours(pose)
+        frame = np.empty((self.height, self.width, 3), dtype=np.float32)
+        sky = self._sky_rows  # the rows above the horizon see only sky: shade and haze the rest
+        frame[:sky] = self._sky_colours(pose).reshape(sky, self.width, 3)
+        seen = frame[sky:]
+        shade = 1.0 - np.float32(self.shadow_strength / 255.0) * (255.0 - light[sky:].astype(np.float32))
+        np.multiply(ground[sky:, :, :3], shade[:, :, None], out=seen)
+        seen += (self.haze - seen) * self._haze_weight[sky:]
         occluded = np.zeros((self.height, self.width), dtype=np.uint8)
         self._draw_objects(frame, occluded, pose)
         return frame, occluded, np.asarray(ids, dtype=np.uint8)
@@ -217,9 +241,9 @@ class Camera:
 
     def _draw_people_shadows(self, light: npt.NDArray[np.uint8], pose: Pose) -> None:
         """The people's shadows (cast by the world's sun) into the warped sunlight channel."""
-        for polygons, block in self._people_shadows:
-            centres = polygons.mean(axis=1) - (pose.east_m, pose.north_m)
-            near = polygons[np.hypot(centres[:, 0], centres[:, 1]) < 0.5 * _DRAW_RANGE_M]
+        for polygons, centres, block in self._people_shadows:
+            gap = centres - (pose.east_m, pose.north_m)
+            near = polygons[np.hypot(gap[:, 0], gap[:, 1]) < 0.5 * _DRAW_RANGE_M]
             u, v, depth = self._camera_coords(
                 pose, np.concatenate([near, np.zeros((*near.shape[:2], 1))], axis=2)
             )
@@ -250,8 +274,8 @@ class Camera:
         columns = objects.columns
         ahead = (columns[:, 0] - pose.east_m) * math.sin(psi) + (columns[:, 1] - pose.north_m) * math.cos(psi)
         top = np.minimum(columns[:, 4], self.height_m + (ahead * ct - _NEAR_M) / st)  # clipped at the lens
-        shown = columns[self._in_view(columns[:, :3], pose) & (top > columns[:, 3])]
-        top = top[self._in_view(columns[:, :3], pose) & (top > columns[:, 3])]
+        visible = self._in_view(columns[:, :3], pose) & (top > columns[:, 3])
+        shown, top = columns[visible], top[visible]
         edge = shown[:, 2:3] * np.array([math.cos(psi), -math.sin(psi)])
         quads = np.empty((len(shown), 4, 3))
         for corner, (sign, high) in enumerate(((-1, False), (1, False), (1, True), (-1, True))):
@@ -309,9 +333,10 @@ def _fixed(u: FloatArray, v: FloatArray) -> npt.NDArray[np.int32]:
     return np.rint(np.stack([u, v], axis=-1) * _SCALE).astype(np.int32)
 
 
-def _grouped(polygons: list[tuple[FloatArray, float]]) -> list[tuple[FloatArray, float]]:
-    """Polygons of one vertex count and one darkness stacked into arrays (K, N, 2), for vectorised drawing."""
+def _grouped(polygons: list[tuple[FloatArray, float]]) -> list[tuple[FloatArray, FloatArray, float]]:
+    """Polygons of one vertex count and one darkness stacked (K, N, 2), with centres (K, 2), for drawing."""
     groups: dict[tuple[int, float], list[FloatArray]] = {}
     for polygon, block in polygons:
         groups.setdefault((len(polygon), block), []).append(polygon)
-    return [(np.stack(group), block) for (_, block), group in groups.items()]
+    stacked = [(np.stack(group), block) for (_, block), group in groups.items()]
+    return [(group, group.mean(axis=1), block) for group, block in stacked]
