@@ -277,18 +277,18 @@ def test_the_python_float_path_of_one_robot_equals_the_batch_path_on_real_worlds
 
 
 def test_the_terrain_lookup_of_one_point_equals_the_worlds_queries() -> None:
-    from bt_nav.sim.simulation import _TerrainLookup
+    from bt_nav.sim.terrain_lookup import TerrainLookup
     from bt_nav.sim.world import load_world
 
     world = load_world("aldrich")
-    lookup = _TerrainLookup.of(world)
+    lookup = TerrainLookup.of(world)
     assert lookup.ids is not None
     rng = np.random.default_rng(1)
     east, north = rng.uniform(-250.0, 250.0, 3000), rng.uniform(-250.0, 250.0, 3000)  # some off the map
     terrain, paved = world.terrain_at(east, north), world.on_sidewalk(east, north)
     assert [lookup.terrain(e, n) for e, n in zip(east, north, strict=True)] == terrain.tolist()
     assert [lookup.on_sidewalk(e, n) for e, n in zip(east, north, strict=True)] == paved.tolist()
-    flat = _TerrainLookup.of(FlatWorld())
+    flat = TerrainLookup.of(FlatWorld())
     assert flat.ids is None and flat.terrain(150.0, 0.0) == 1 and not flat.on_sidewalk(150.0, 0.0)
 
 

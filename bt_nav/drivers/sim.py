@@ -79,7 +79,7 @@ class SimDriver:
 
     def setup(self) -> None:
         """Put the outputs at neutral."""
-        self._command = MotorCommand.neutral("setup")
+        self.command(MotorCommand.neutral("setup"))
 
     def read(self) -> SensorSnapshot:
         """Advance physics to the clock's time under the last command and read every sensor."""
@@ -96,12 +96,13 @@ class SimDriver:
         )
 
     def command(self, command: MotorCommand) -> None:
-        """Hold `command` from now until the next one."""
+        """Hold `command` from now until the next one (in a shared batch, from its next step on)."""
         self._command = command
+        self.simulation.hold(command)
 
     def stop(self) -> None:
         """Command neutral throttle and steering."""
-        self._command = MotorCommand.neutral("stop")
+        self.command(MotorCommand.neutral("stop"))
 
     def close(self) -> None:
         """Leave the motors neutral; the simulation holds no external resources."""

@@ -2,8 +2,7 @@
 
 The model is the lab's robot (DESIGN.md §5): a Dagu Wild Thumper 6WD chassis whose motor controller
 receives a throttle and a steering pulse and mixes them into left and right wheel speeds. Every
-function works on arrays over robots, so one robot and a batch of thousands share the same maths
-(`collides_one` is `collides` for one robot in Python floats, for the simulator's one-robot path).
+function works on arrays over robots, so one robot and a batch of thousands share the same maths.
 
 Description:
     Each side's pulse is ``throttle ± steering_mix × steering`` offset from 1500 µs; a side's wheel
@@ -38,7 +37,6 @@ Energy:
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -427,38 +425,6 @@ def collides(
         gap = _distance_to_segments(east_m, north_m, segments) - segments[None, :, 4]
         hit |= np.any(gap < radius_m, axis=1)
     return hit
-
-
-def collides_one(
-    east_m: float,
-    north_m: float,
-    radius_m: float,
-    circles: tuple[tuple[float, float, float], ...],
-    segments: tuple[tuple[float, float, float, float, float], ...],
-) -> bool:
-    """`collides` for one robot in Python floats, with the same arithmetic (so the same answer).
-
-    Args:
-        east_m: East position, m.
-        north_m: North position, m.
-        radius_m: Radius of the robot's bounding disc, m.
-        circles: Round obstacles: east, north, radius (m).
-        segments: Straight obstacles: e1, n1, e2, n2, half-thickness (m).
-    """
-    for ce, cn, r in circles:
-        de, dn = east_m - ce, north_m - cn
-        reach = r + radius_m
-        if de * de + dn * dn < reach * reach:
-            return True
-    for e1, n1, e2, n2, half in segments:
-        de, dn = e2 - e1, n2 - n1
-        length2 = max(de * de + dn * dn, 1e-12)
-        pe, pn = east_m - e1, north_m - n1
-        t = min(max((pe * de + pn * dn) / length2, 0.0), 1.0)
-        ce, cn = pe - t * de, pn - t * dn
-        if math.sqrt(ce * ce + cn * cn) - half < radius_m:
-            return True
-    return False
 
 
 def _distance_to_segments(east_m: FloatArray, north_m: FloatArray, segments: FloatArray) -> FloatArray:
