@@ -11,7 +11,7 @@ mission as `link_lost`.
 from __future__ import annotations
 
 import types
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -138,6 +138,9 @@ class ControlLoop:
         self._history: list[Event] = []
         self._paused_s = 0.0
         self._error: str | None = None
+        self._start_s = clock.now()
+        self._next_step_s = self._start_s
+        self._mission = MissionState.start(self.route, self._start_s)
         self.result: MissionResult | None = None
         """How the last `run()` ended, set on every way out (also when it re-raised)."""
 
@@ -147,28 +150,57 @@ class ControlLoop:
         Ctrl-C and SIGTERM re-raise (reason `interrupted`), a fault re-raises (`fault`; an exception of a
         behaviour as `BehaviourError`); `self.result` holds the result in every case.
         """
-        start_s = self.clock.now()
-        mission = MissionState.start(self.route, start_s)
-        self._prepare_blackboard(mission)
-        reason = "fault"
+        self.start()
+        while not self.step():
+            pass
+        assert self.result is not None, "step() returns True only with a result"
+        return self.result
+
+    def start(self) -> None:
+        """Set up the tree and the driver and log the start; then `step()` runs one control period.
+
+        `run()` is `start()` then `step()` until it returns True; a runner that steps many loops in
+        lockstep (`bt_nav.experiments.lockstep`) calls the same two.
+        """
+        self._start_s = self.clock.now()
+        self._mission = MissionState.start(self.route, self._start_s)
+        self._next_step_s = self._start_s
+        self._prepare_blackboard(self._mission)
+        self._guarded(self._begin)
+
+    def step(self) -> bool:
+        """One control period (read, tick, command, log, then wait for the next); True once it has ended.
+
+        On the way out, however it ends, the motors are stopped and `self.result` says how (a fault or an
+        interrupt re-raises as in `run()`).
+        """
+        reason = self._guarded(self._step)
+        if reason is None:
+            return False
+        self.result = self._finish(self._mission, self._start_s, reason)
+        return True
+
+    def _guarded(self, work: Callable[[], str | None]) -> str | None:
+        """Run part of the mission; on an exception end the mission (`fault`/`interrupted`) and re-raise."""
         try:
-            self.tree.setup(clock=self.clock, streams=self.streams, add_observer=self.add_observer)
-            self.driver.setup()
-            self._emit(start_s, "mission_start", waypoints=len(self.route), seed=self.streams.seed)
-            reason = self._loop(mission, start_s)
+            return work()
         except (KeyboardInterrupt, SystemExit):
-            reason = "interrupted"
+            self.result = self._finish(self._mission, self._start_s, "interrupted")
             raise
         except BtNavError as error:
             self._error = str(error)
+            self.result = self._finish(self._mission, self._start_s, "fault")
             raise
         except Exception as error:
             wrapped = BehaviourError(_raising_behaviour(error.__traceback__), error)
             self._error = str(wrapped)
+            self.result = self._finish(self._mission, self._start_s, "fault")
             raise wrapped from error
-        finally:
-            self.result = self._finish(mission, start_s, reason)
-        return self.result
+
+    def _begin(self) -> None:
+        self.tree.setup(clock=self.clock, streams=self.streams, add_observer=self.add_observer)
+        self.driver.setup()
+        self._emit(self._start_s, "mission_start", waypoints=len(self.route), seed=self.streams.seed)
 
     def add_observer(self, observer: LoopObserver) -> None:
         """Add an observer; behaviours get this as `setup(add_observer=...)` (online learning uses it)."""
@@ -198,37 +230,39 @@ class ControlLoop:
         self.board.set(keys.MOTOR, MotorCommand.neutral("start"))
         self.board.set(keys.EVENTS, self.events)
 
-    def _loop(self, mission: MissionState, start_s: float) -> str:
-        next_step_s = start_s
-        while True:
-            now = self.clock.now()
-            try:
-                snapshot = self.driver.read()
-                self._publish(snapshot, mission)
-                self.board.set(keys.MOTOR, self._idle)  # no command this tick means stop
+    def _step(self) -> str | None:
+        """One control period: the reason the mission ended, or None while it goes on."""
+        mission = self._mission
+        now = self.clock.now()
+        try:
+            snapshot = self.driver.read()
+            self._publish(snapshot, mission)
+            self.board.set(keys.MOTOR, self._idle)  # no command this tick means stop
+            self.tree.tick()
+            if mission.complete:  # once more at the same instant: the finish branch runs and shows
+                self.board.set(keys.MOTOR, self._idle)
                 self.tree.tick()
-                if mission.complete:  # once more at the same instant: the finish branch runs and shows
-                    self.board.set(keys.MOTOR, self._idle)
-                    self.tree.tick()
-                command: MotorCommand = self.board.get(keys.MOTOR)
-                self.driver.command(command)
-            except LinkDown as error:
-                self._flush_events()
-                if not self._ride_out(mission, error):
-                    return "link_lost"
-                next_step_s = self.clock.now()
-                continue
-            self._note_command(now, command)
+            command: MotorCommand = self.board.get(keys.MOTOR)
+            self.driver.command(command)
+        except LinkDown as error:
             self._flush_events()
+            if not self._ride_out(mission, error):
+                return "link_lost"
+            self._next_step_s = self.clock.now()
+            return None
+        self._note_command(now, command)
+        self._flush_events()
+        if self.observers:
             step = StepRecord(now, snapshot, command, mission, self.tree)
             for observer in self.observers:
                 observer.on_step(step)
-            if mission.complete:
-                return "complete"
-            if now - start_s >= self.time_limit_s:
-                return "time_limit"
-            next_step_s += self.period_s
-            self.clock.sleep_until(next_step_s)
+        if mission.complete:
+            return "complete"
+        if now - self._start_s >= self.time_limit_s:
+            return "time_limit"
+        self._next_step_s += self.period_s
+        self.clock.sleep_until(self._next_step_s)
+        return None
 
     def _ride_out(self, mission: MissionState, error: LinkDown) -> bool:
         """Hold neutral through a link drop: True once the driver takes commands again within the grace."""

@@ -219,8 +219,24 @@ def run_trial(
         driver = driver or make_robot_driver(plan.settings, clock)
     clock = clock or make_clock(plan.speedup)
     root = plan.mission.build_tree()
-    loop = ControlLoop(
-        driver or make_sim_driver(plan, clock, root),
+    loop = build_loop(plan, driver or make_sim_driver(plan, clock, root), clock, root, observers)
+    try:
+        return loop.run()
+    finally:
+        if on_end is not None and loop.result is not None:
+            on_end(loop.result)
+
+
+def build_loop(
+    plan: TrialPlan,
+    driver: Driver,
+    clock: Clock,
+    root: py_trees.behaviour.Behaviour,
+    observers: Sequence[LoopObserver] = (),
+) -> ControlLoop:
+    """The control loop of a planned trial over a driver and a built tree (`run()` it, or step it)."""
+    return ControlLoop(
+        driver,
         root,
         clock,
         plan.waypoints,
@@ -230,11 +246,6 @@ def run_trial(
         time_limit_s=plan.time_limit_s,
         link_grace_s=plan.settings.link_grace_s,
     )
-    try:
-        return loop.run()
-    finally:
-        if on_end is not None and loop.result is not None:
-            on_end(loop.result)
 
 
 class TrialLog:

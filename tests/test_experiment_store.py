@@ -8,6 +8,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import pytest
@@ -86,13 +87,13 @@ def test_resume_runs_only_the_trials_not_stored_and_returns_all_from_the_store(
     specs = _specs()
     first = runner.run_trials(specs[:2], workers=1, progress=False, store=store)
     ran: list[TrialSpec] = []
-    real_run_one = runner.run_one
+    real_run_lockstep = runner.run_lockstep
 
-    def counting(spec: TrialSpec) -> TrialOutcome:
-        ran.append(spec)
-        return real_run_one(spec)
+    def counting(specs: Sequence[TrialSpec], done: Callable[[TrialOutcome], None]) -> None:
+        ran.extend(specs)
+        real_run_lockstep(specs, done)
 
-    monkeypatch.setattr(runner, "run_one", counting)
+    monkeypatch.setattr(runner, "run_lockstep", counting)
     both = runner.run_trials(specs, workers=1, progress=False, store=store, resume=True)
     assert ran == specs[2:]
     assert both[:2] == first

@@ -191,7 +191,7 @@ def test_a_failing_trial_in_a_worker_is_a_plain_bt_nav_error(tmp_path: Path) -> 
     from concurrent.futures import Future
 
     from bt_nav.errors import BtNavError
-    from bt_nav.experiments.runner import _outcome
+    from bt_nav.experiments.runner import _outcomes
 
     broken = dataclasses.replace(_specs()[0], mission_path=tmp_path / "missing.yaml")
     with pytest.raises(BtNavError, match=r"missing\.yaml"):
@@ -201,7 +201,7 @@ def test_a_failing_trial_in_a_worker_is_a_plain_bt_nav_error(tmp_path: Path) -> 
     with pytest.raises(
         BtNavError, match=r"encinitas_low repetition 0 trial 0 failed: ZeroDivisionError: boom"
     ):
-        _outcome(crashed, _specs()[0])  # type: ignore[arg-type]
+        _outcomes(crashed, _specs()[:1])  # type: ignore[arg-type]
 
 
 def test_a_worker_keeps_torch_to_one_thread_even_if_its_entry_script_imports_torch() -> None:

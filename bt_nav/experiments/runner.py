@@ -15,14 +15,12 @@ worker), is paid once per worker, not per trial.
 
 from __future__ import annotations
 
-import dataclasses
 import importlib
 import multiprocessing
 import os
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Iterator, Sequence
 from concurrent.futures import Future, ProcessPoolExecutor, as_completed
 from contextlib import contextmanager
-from functools import lru_cache
 from pathlib import Path
 from typing import Any, Literal
 
@@ -36,141 +34,50 @@ from rich.progress import (
     TimeRemainingColumn,
 )
 
-from bt_nav.blackboard import keys
-from bt_nav.blackboard.events import Event
-from bt_nav.blackboard.mission import WaypointOutcome
-from bt_nav.clock import SimClock
 from bt_nav.errors import BtNavError, ConfigError
+from bt_nav.experiments.lockstep import Done, describe, run_lockstep
+from bt_nav.experiments.lockstep import plan_for as plan_for  # the plan of a spec, for reports
 from bt_nav.experiments.protocol import TrialSpec
-from bt_nav.experiments.results import MapMark, TrialOutcome, WaypointRow
+from bt_nav.experiments.results import TrialOutcome
 from bt_nav.experiments.store import OutcomeStore, read_outcomes
-from bt_nav.experiments.variants import (
-    resample_route,
-    robot_for,
-    with_arrival_radius,
-    with_route,
-    world_for,
-)
-from bt_nav.missions.loader import Mission, load_mission
-from bt_nav.runner import MissionResult, StepRecord
-from bt_nav.settings import RunSettings
-from bt_nav.trial import TrialPlan, plan_trial, reads_key, run_trial
 
 Backend = Literal["local", "ray"]
-Done = Callable[[TrialOutcome], None]
-"""Called with each trial's outcome as it finishes (stores it, advances the progress bar)."""
-_TRACK_PERIOD_S = 1.0
-
-
-@lru_cache(maxsize=32)
-def _mission(path: Path) -> Mission:
-    """Missions are loaded once per process."""
-    return load_mission(path)
-
-
-def plan_for(spec: TrialSpec) -> TrialPlan:
-    """The trial plan of a spec: its mission with the overrides applied, at its seed."""
-    changes = spec.overrides
-    mission = _mission(spec.mission_path)
-    if changes.arrival_radius_m is not None:
-        mission = with_arrival_radius(mission, changes.arrival_radius_m)
-    settings = RunSettings(
-        seed=spec.seed,
-        serotonin=changes.serotonin,
-        time_limit_s=changes.time_limit_s,
-        rate_hz=changes.rate_hz,
-        live=False,
-    )
-    plan = plan_trial(mission, settings)
-    if changes.route_variant is not None:
-        plan = with_route(plan, f"{plan.route_name}_{changes.route_variant}")
-    if changes.spacing_m is not None:
-        plan = dataclasses.replace(plan, waypoints=resample_route(plan.waypoints, changes.spacing_m))
-    return plan
-
-
-class _TrackRecorder:
-    """Keeps the true position about once a second and where each arrival and skip happened."""
-
-    def __init__(self) -> None:
-        self.east_m: list[float] = []
-        self.north_m: list[float] = []
-        self.marks: list[MapMark] = []
-        self._next_s = 0.0
-        self._target = 0
-
-    def on_event(self, event: Event) -> None:
-        """Events are read from the mission state instead."""
-
-    def on_step(self, step: StepRecord) -> None:
-        """Record the position when due, and a mark when the target changed."""
-        truth = step.snapshot.truth
-        if "east_m" not in truth:
-            return
-        east, north = truth["east_m"], truth["north_m"]
-        if step.t_s >= self._next_s:
-            self.east_m.append(east)
-            self.north_m.append(north)
-            self._next_s = step.t_s + _TRACK_PERIOD_S
-        mission = step.mission
-        if mission.target_index != self._target:
-            record = mission.records[self._target]
-            kind = "skip" if record.outcome is WaypointOutcome.SKIPPED else "arrival"
-            self.marks.append(MapMark(kind, east, north, self._target + 1))
-            self._target = mission.target_index
-
-
-def _run_plan(plan: TrialPlan, spec: TrialSpec, recorder: _TrackRecorder | None) -> MissionResult:
-    observers = () if recorder is None else (recorder,)
-    changes = spec.overrides
-    if changes.gps_scale is None and changes.speed_scale is None:
-        return run_trial(plan, observers)
-    from bt_nav.drivers.sim import SimDriver
-    from bt_nav.sim.camera import Camera
-    from bt_nav.sim.simulation import Simulation
-    from bt_nav.sim.world import load_world
-
-    if plan.world is None:
-        raise ConfigError(f"{spec.mission_path}: the simulator needs a world")
-    clock = SimClock()
-    world = load_world(plan.world)
-    simulation = Simulation(
-        world_for(world, changes.gps_scale), plan.route_name, robot_for(changes.speed_scale), seed=plan.seed
-    )
-    if reads_key(plan.mission.build_tree(), keys.CAMERA):
-        simulation.camera = Camera(world, seed=simulation.camera_seed)
-    return run_trial(plan, observers, driver=SimDriver(simulation, clock), clock=clock)
+CHUNK_TRIALS = 48
+"""Most trials a worker runs in one lockstep batch (a Ray task or a pool job): enough to amortise the
+simulator's vectorised step, few enough to keep both cores busy to the end and the progress bar moving."""
 
 
 def run_one(spec: TrialSpec) -> TrialOutcome:
     """Run one trial on the simulator and return its per-waypoint outcome (a pure function of `spec`)."""
-    plan = plan_for(spec)
-    recorder = _TrackRecorder() if spec.record_track else None
-    result = _run_plan(plan, spec, recorder)
-    rows = tuple(
-        WaypointRow(
-            waypoint=r.index + 1,
-            outcome=r.outcome.value,
-            time_on_target_s=r.time_on_target_s,
-            skip_time_s=r.skip_time_s,
-            distance_m=r.distance_m,
-            energy_j=r.energy_j,
-            shortcut_target=r.shortcut_target,
-        )
-        for r in result.records
-    )
-    if recorder is None:
-        return TrialOutcome(spec, result.complete, result.reason, result.elapsed_s, rows)
-    return TrialOutcome(
-        spec,
-        result.complete,
-        result.reason,
-        result.elapsed_s,
-        rows,
-        tuple(recorder.east_m),
-        tuple(recorder.north_m),
-        tuple(recorder.marks),
-    )
+    (outcome,) = run_chunk([spec])
+    return outcome
+
+
+def run_chunk(specs: Sequence[TrialSpec]) -> list[TrialOutcome]:
+    """Run trials in lockstep batches (`bt_nav.experiments.lockstep`); outcomes in the order they ended."""
+    outcomes: list[TrialOutcome] = []
+    run_lockstep(specs, outcomes.append)
+    return outcomes
+
+
+def chunks(specs: Sequence[TrialSpec], workers: int) -> list[list[TrialSpec]]:
+    """Specs split into jobs of at most `CHUNK_TRIALS`, each of trials likely to share a batch.
+
+    Specs are grouped by world and the overrides that change the simulator (the worker groups them
+    again exactly), and each group is cut into about equal jobs, at least `workers` of them when it
+    is big enough.
+    """
+    groups: dict[tuple[object, ...], list[TrialSpec]] = {}
+    for spec in specs:
+        o = spec.overrides
+        key = (spec.world, o.gps_scale, o.speed_scale, o.rate_hz, o.route_variant)
+        groups.setdefault(key, []).append(spec)
+    jobs: list[list[TrialSpec]] = []
+    for group in groups.values():
+        count = max(-(-len(group) // CHUNK_TRIALS), min(workers, len(group)))
+        size = -(-len(group) // count)
+        jobs.extend(group[i : i + size] for i in range(0, len(group), size))
+    return jobs
 
 
 def default_workers() -> int:
@@ -245,8 +152,7 @@ def run_trials(
 
 
 def _run_here(specs: Sequence[TrialSpec], done: Done) -> None:
-    for spec in specs:
-        done(run_one(spec))
+    run_lockstep(specs, done)
 
 
 def _run_pool(specs: Sequence[TrialSpec], workers: int, done: Done) -> None:
@@ -254,9 +160,10 @@ def _run_pool(specs: Sequence[TrialSpec], workers: int, done: Done) -> None:
     with one_thread_per_worker():
         pool = ProcessPoolExecutor(max_workers=workers, mp_context=context)
         try:
-            futures = {pool.submit(run_one, s): s for s in specs}
+            futures = {pool.submit(run_chunk, job): job for job in chunks(specs, workers)}
             for future in as_completed(futures):
-                done(_outcome(future, futures[future]))
+                for outcome in _outcomes(future, futures[future]):
+                    done(outcome)
         finally:  # on Ctrl-C, SIGTERM or a failed trial, drop the queued trials instead of running them all
             pool.shutdown(wait=True, cancel_futures=True)
 
@@ -280,8 +187,8 @@ def one_thread_per_worker() -> Iterator[None]:
             os.environ["OMP_NUM_THREADS"] = previous
 
 
-def _outcome(future: Future[TrialOutcome], spec: TrialSpec) -> TrialOutcome:
-    """A worker's result; a failure in a trial becomes a `BtNavError` naming the trial.
+def _outcomes(future: Future[list[TrialOutcome]], specs: Sequence[TrialSpec]) -> list[TrialOutcome]:
+    """A job's results; a failure becomes a `BtNavError` naming the trial (or the job's first trial).
 
     Ray wraps a task's exception in one that carries the original as `cause`; that is what is reported.
     """
@@ -292,8 +199,7 @@ def _outcome(future: Future[TrialOutcome], spec: TrialSpec) -> TrialOutcome:
         error = cause if isinstance(cause, Exception) else raised
         if isinstance(error, BtNavError):
             raise error from None
-        trial = f"{spec.condition} repetition {spec.repetition} trial {spec.trial}"
-        raise BtNavError(f"{trial} failed: {type(error).__name__}: {error}") from error
+        raise BtNavError(f"{describe(specs[0])} failed: {type(error).__name__}: {error}") from error
 
 
 def _import_ray() -> Any:
@@ -304,9 +210,9 @@ def _import_ray() -> Any:
 
 
 def _run_ray(specs: Sequence[TrialSpec], done: Done, address: str | None, in_flight: int | None) -> None:
-    """Each trial as a Ray task of one CPU, at most `in_flight` at once; each result as it arrives.
+    """Each job (`chunks`) as a Ray task of one CPU, at most `in_flight` at once; results as they arrive.
 
-    The tasks run `run_one` on the cluster's workers, which import bt_nav and read the mission files
+    The tasks run `run_chunk` on the cluster's workers, which import bt_nav and read the mission files
     at the specs' paths; only the outcomes travel back to this process. A local cluster this call
     started is shut down at the end.
     """
@@ -315,16 +221,17 @@ def _run_ray(specs: Sequence[TrialSpec], done: Done, address: str | None, in_fli
     if started:
         ray.init(address=address, log_to_driver=False, include_dashboard=False)
     try:
-        remote_run = ray.remote(num_cpus=1)(run_one)
-        queued = list(reversed(specs))
-        pending: dict[Any, TrialSpec] = {}
+        remote_run = ray.remote(num_cpus=1)(run_chunk)
+        queued = list(reversed(chunks(specs, in_flight or 1)))
+        pending: dict[Any, list[TrialSpec]] = {}
         while queued or pending:
             while queued and (in_flight is None or len(pending) < in_flight):
-                spec = queued.pop()
-                pending[remote_run.remote(spec)] = spec
+                job = queued.pop()
+                pending[remote_run.remote(job)] = job
             finished, _ = ray.wait(list(pending), num_returns=1)
             for ref in finished:
-                done(_outcome(ref.future(), pending.pop(ref)))
+                for outcome in _outcomes(ref.future(), pending.pop(ref)):
+                    done(outcome)
     finally:
         if started:
             ray.shutdown()

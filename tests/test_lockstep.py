@@ -1,0 +1,55 @@
+"""Lockstep: trials stepped together in one batch give the outcomes they give alone, bit for bit."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import pytest
+
+from bt_nav.experiments import lockstep
+from bt_nav.experiments.protocol import ENCINITAS_HIGH, ENCINITAS_LOW, Overrides, expand
+from bt_nav.experiments.results import TrialOutcome
+from bt_nav.experiments.runner import CHUNK_TRIALS, chunks, run_chunk, run_one
+from bt_nav.sim import batch as batch_module
+
+TREES = Path(__file__).resolve().parents[1] / "trees"
+
+
+def test_trials_in_one_batch_equal_the_same_trials_run_alone(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Low and high serotonin share a batch; the shorter time limits drop out while the others drive on."""
+    specs = expand([ENCINITAS_LOW, ENCINITAS_HIGH], 1, TREES, Overrides(time_limit_s=90.0))[::3]
+    specs[1] = dataclasses.replace(specs[1], overrides=Overrides(time_limit_s=30.0), record_track=True)
+    alone = [run_one(spec) for spec in specs]
+    sizes: list[int] = []
+    real = batch_module.BatchSimulation
+
+    class CountingBatch(real):  # type: ignore[misc, valid-type]
+        def __init__(self, *args: object, seeds: tuple[int, ...], **kwargs: object) -> None:
+            sizes.append(len(seeds))
+            super().__init__(*args, seeds=seeds, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(batch_module, "BatchSimulation", CountingBatch)
+    together = run_chunk(specs)
+    assert sizes == [len(specs)]  # one batch for all of them
+    by_spec: dict[object, TrialOutcome] = {outcome.spec: outcome for outcome in together}
+    assert [by_spec[spec] for spec in specs] == alone
+    assert together[0].spec == specs[1]  # the 30 s trial ended first and was handed over at once
+    assert alone[1].elapsed_s < 40.0 < alone[0].elapsed_s and alone[1].track_east_m
+    assert len({o.rows for o in alone}) > 1  # different seeds and serotonin: different trials
+
+
+def test_chunks_keep_a_park_together_and_feed_every_worker() -> None:
+    specs = expand([ENCINITAS_LOW, ENCINITAS_HIGH], 9, TREES)  # 108 trials in one park
+    jobs = chunks(specs, workers=2)
+    assert sorted(s.seed for job in jobs for s in job) == sorted(s.seed for s in specs)
+    assert len(jobs) >= 2 and max(len(job) for job in jobs) <= CHUNK_TRIALS
+
+
+def test_a_failing_trial_of_a_batch_is_named(tmp_path: Path) -> None:
+    from bt_nav.errors import BtNavError
+
+    good = expand([ENCINITAS_LOW], 1, TREES, Overrides(time_limit_s=5.0))[0]
+    broken = dataclasses.replace(good, mission_path=tmp_path / "missing.yaml")
+    with pytest.raises(BtNavError, match=r"missing\.yaml"):
+        lockstep.run_lockstep([good, broken], lambda outcome: None)
