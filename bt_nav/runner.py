@@ -18,6 +18,7 @@ from typing import Protocol
 import py_trees
 from py_trees.common import Access
 
+from bt_nav.behaviours.base import DeclaredKeys
 from bt_nav.blackboard import keys
 from bt_nav.blackboard.command import MotorCommand
 from bt_nav.blackboard.events import Event, EventLog
@@ -128,10 +129,10 @@ class ControlLoop:
         self.time_limit_s = time_limit_s
         self.link_grace_s = link_grace_s
         self.events = EventLog()
-        self.board = py_trees.blackboard.Client(name="ControlLoop")
+        self.board = DeclaredKeys(py_trees.blackboard.Client(name="ControlLoop"))
         for key in (keys.GPS, keys.HEADING, keys.SONAR, keys.CAMERA, keys.ODOMETRY, keys.MISSION,
                     keys.MOTOR, keys.EVENTS):  # fmt: skip
-            self.board.register_key(key, access=Access.WRITE)
+            self.board.declare(key, Access.WRITE)
         self._idle = MotorCommand.neutral("idle")
         self._last_command = MotorCommand.neutral("start")
         self._last_odometry: Odometry | None = None
