@@ -257,8 +257,8 @@ def _state_row(sim: BatchSimulation, i: int) -> np.ndarray:
 
 
 @pytest.mark.parametrize("world_name", ["encinitas", "aldrich"])
-def test_the_python_float_path_of_one_robot_equals_the_batch_path_on_real_worlds(world_name: str) -> None:
-    """A batch of one (Python floats, nearby obstacles only) against robot 0 of a batch of two (numpy)."""
+def test_a_batch_of_one_equals_robot_0_of_a_batch_of_two_on_real_worlds(world_name: str) -> None:
+    """What a one-robot `Simulation` steps (a batch of one) against robot 0 of a batch of two."""
     from bt_nav.sim.world import load_world
 
     world = load_world(world_name)
