@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -109,4 +110,4 @@ class SensorSnapshot:
     sonar: SonarRanges | None = None
     camera: CameraFrame | None = None
     odometry: Odometry | None = None
-    truth: dict[str, float] = field(default_factory=dict)
+    truth: Mapping[str, float] = field(default_factory=dict)

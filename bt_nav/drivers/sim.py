@@ -40,6 +40,8 @@ class SimDriver:
         self._command = MotorCommand.neutral("setup")
         self._fixes_seen = 0
         self._last_fix: GpsReading | None = None
+        self._last_heading: tuple[tuple[float, float, float], Heading] | None = None
+        self._last_sonar: SonarRanges | None = None
 
     @classmethod
     def for_world(
@@ -118,10 +120,16 @@ class SimDriver:
         return GpsFix(reading.lat_deg, reading.lon_deg, reading.accuracy_m, reading.time_s, fresh)
 
     def _heading(self) -> Heading:
+        """The compass reading with declination added (the last one again while neither has changed)."""
         magnetic_deg, time_s = self.simulation.compass
         lat, lon = self._declination_place()
+        last = self._last_heading
+        if last is not None and last[0] == (time_s, lat, lon):
+            return last[1]
         true_deg = true_heading_deg(magnetic_deg, lat, lon, self._date())
-        return Heading(magnetic_deg, true_deg, time_s)
+        heading = Heading(magnetic_deg, true_deg, time_s)
+        self._last_heading = ((time_s, lat, lon), heading)
+        return heading
 
     def _declination_place(self) -> tuple[float, float]:
         """Where to evaluate declination: the last fix, else the world's reference point."""
@@ -134,8 +142,13 @@ class SimDriver:
         return self.simulation.world.date
 
     def _sonar(self) -> SonarRanges:
+        """The sonar reading (the last one again until the sonars sample anew)."""
+        time_s = self.simulation.batch.sonar_time_s
+        if self._last_sonar is not None and self._last_sonar.time_s == time_s:
+            return self._last_sonar
         _, (left, centre, right), time_s = self.simulation.sonar
-        return SonarRanges(left, centre, right, time_s)
+        self._last_sonar = SonarRanges(left, centre, right, time_s)
+        return self._last_sonar
 
     def _camera(self) -> CameraFrame | None:
         image = self.simulation.camera_image

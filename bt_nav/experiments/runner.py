@@ -42,7 +42,7 @@ from bt_nav.experiments.results import TrialOutcome
 from bt_nav.experiments.store import OutcomeStore, read_outcomes
 
 Backend = Literal["local", "ray"]
-CHUNK_TRIALS = 48
+CHUNK_TRIALS = 100
 """Most trials a worker runs in one lockstep batch (a Ray task or a pool job): enough to amortise the
 simulator's vectorised step, few enough to keep both cores busy to the end and the progress bar moving."""
 

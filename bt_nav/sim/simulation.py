@@ -27,6 +27,7 @@ Arguments:
 
 from __future__ import annotations
 
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -48,6 +49,7 @@ __all__ = [
     "SensorsConfig",
     "Simulation",
     "TruePose",
+    "Truth",
 ]
 
 
@@ -246,16 +248,55 @@ class Simulation:
         state, i = self.batch.state, self.index
         return float(state.distance_m[i]), float(state.energy_j[i])
 
-    def truth(self) -> dict[str, float]:
+    def truth(self) -> Truth:
         """Ground truth for logs: pose, latitude/longitude, terrain id and on-sidewalk (1.0/0.0)."""
-        pose = self.pose
-        lat, lon = self.world.frame.to_geodetic(pose.east_m, pose.north_m)
-        return {
-            "east_m": pose.east_m,
-            "north_m": pose.north_m,
-            "heading_deg": pose.heading_deg,
-            "lat_deg": float(lat),
-            "lon_deg": float(lon),
-            "terrain": float(self._lookup.terrain(pose.east_m, pose.north_m)),
-            "on_sidewalk": float(self._lookup.on_sidewalk(pose.east_m, pose.north_m)),
-        }
+        return Truth(self.pose, self.world, self._lookup)
+
+
+class Truth(Mapping[str, float]):
+    """Ground truth at one pose as a read-only mapping, its derived values worked out on first read.
+
+    The pose is taken when the truth is made, so a late read still shows that instant; latitude,
+    longitude and terrain are computed only if something (a log, a track) reads them, which in an
+    experiment without logs is never.
+
+    Args:
+        pose: The true pose.
+        world: The world (its frame and terrain).
+        lookup: The world's one-point terrain lookup.
+    """
+
+    __slots__ = ("_lookup", "_pose", "_values", "_world")
+
+    def __init__(self, pose: TruePose, world: WorldModel, lookup: TerrainLookup) -> None:
+        self._pose, self._world, self._lookup = pose, world, lookup
+        self._values: dict[str, float] | None = None
+
+    def _all(self) -> dict[str, float]:
+        if self._values is None:
+            pose = self._pose
+            lat, lon = self._world.frame.to_geodetic(pose.east_m, pose.north_m)
+            self._values = {
+                "east_m": pose.east_m,
+                "north_m": pose.north_m,
+                "heading_deg": pose.heading_deg,
+                "lat_deg": float(lat),
+                "lon_deg": float(lon),
+                "terrain": float(self._lookup.terrain(pose.east_m, pose.north_m)),
+                "on_sidewalk": float(self._lookup.on_sidewalk(pose.east_m, pose.north_m)),
+            }
+        return self._values
+
+    def __getitem__(self, key: str) -> float:
+        pose = self._pose
+        if key == "east_m":
+            return pose.east_m
+        if key == "north_m":
+            return pose.north_m
+        return self._all()[key]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._all())
+
+    def __len__(self) -> int:
+        return len(self._all())
