@@ -17,9 +17,10 @@ TREES = Path(__file__).resolve().parents[1] / "trees"
 
 
 def test_trials_in_one_batch_equal_the_same_trials_run_alone(monkeypatch: pytest.MonkeyPatch) -> None:
-    """Low and high serotonin share a batch; the shorter time limits drop out while the others drive on."""
+    """Low and high serotonin share a batch; two 30 s trials end, are dropped from it, the others go on."""
     specs = expand([ENCINITAS_LOW, ENCINITAS_HIGH], 1, TREES, Overrides(time_limit_s=90.0))[::3]
     specs[1] = dataclasses.replace(specs[1], overrides=Overrides(time_limit_s=30.0), record_track=True)
+    specs[3] = dataclasses.replace(specs[3], overrides=Overrides(time_limit_s=30.0))
     alone = [run_one(spec) for spec in specs]
     sizes: list[int] = []
     real = batch_module.BatchSimulation
@@ -34,7 +35,7 @@ def test_trials_in_one_batch_equal_the_same_trials_run_alone(monkeypatch: pytest
     assert sizes == [len(specs)]  # one batch for all of them
     by_spec: dict[object, TrialOutcome] = {outcome.spec: outcome for outcome in together}
     assert [by_spec[spec] for spec in specs] == alone
-    assert together[0].spec == specs[1]  # the 30 s trial ended first and was handed over at once
+    assert {o.spec for o in together[:2]} == {specs[1], specs[3]}  # the 30 s trials were handed over first
     assert alone[1].elapsed_s < 40.0 < alone[0].elapsed_s and alone[1].track_east_m
     assert len({o.rows for o in alone}) > 1  # different seeds and serotonin: different trials
 

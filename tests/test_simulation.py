@@ -302,3 +302,20 @@ def test_holding_a_command_over_many_steps_equals_stepping_one_at_a_time() -> No
             stepped.step(*command)
         np.testing.assert_array_equal(_state_row(held, 0), _state_row(stepped, 0))
     assert held.state.distance_m[0] > 0.0
+
+
+def test_a_batch_that_drops_robots_goes_on_as_if_it_had_kept_them() -> None:
+    full = BatchSimulation(_world(), seeds=(3, 7, 11))
+    kept = BatchSimulation(_world(), seeds=(3, 7, 11))
+    for k in range(300):
+        if k == 137:  # mid-block of the noise streams
+            kept.keep([2, 0])
+        full.step(*_commands(k, 3))
+        throttle, steering = _commands(k, 3)
+        if k < 137:
+            kept.step(throttle, steering)
+        else:
+            kept.step(throttle[[2, 0]], steering[[2, 0]])
+    assert kept.n_robots == 2 and kept.seeds == (11, 3)
+    for new, old in enumerate((2, 0)):
+        np.testing.assert_array_equal(_state_row(kept, new), _state_row(full, old))

@@ -4,9 +4,10 @@ The trials of a chunk are grouped by what the simulator needs (world, route, rob
 rate); each group gets one `BatchSimulation` with a robot per trial, and each trial its own clock,
 tree, blackboard and `ControlLoop`. Every control period the loops step one after another: the first
 to read steps the whole batch to the period's time under the commands all robots hold, the others
-read their robot's sensors from there. A trial that ends drops out; its robot stays parked in the
-batch at neutral (stepped, never read), which changes no other robot, because every operation of the
-batch is elementwise over robots and each robot draws from its own seed's streams. So a trial gives
+read their robot's sensors from there. A trial that ends drops out: its robot stays parked in the
+batch at neutral (stepped, never read) until half the robots are parked, when the batch drops them
+(`BatchSimulation.keep`). Neither changes another robot, because every operation of the batch is
+elementwise over robots and each robot draws from its own seed's streams. So a trial gives
 the same outcome bit for bit alone or in any batch (tests/test_lockstep.py). A trial whose tree reads
 the camera gets a batch of its own with the camera attached.
 
@@ -21,7 +22,7 @@ from collections.abc import Callable, Hashable, Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import py_trees
 from py_trees.blackboard import Blackboard
@@ -44,6 +45,10 @@ from bt_nav.missions.loader import Mission, load_mission
 from bt_nav.runner import ControlLoop, MissionResult, StepRecord
 from bt_nav.settings import RunSettings
 from bt_nav.trial import TrialPlan, build_loop, plan_trial, reads_key
+
+if TYPE_CHECKING:
+    from bt_nav.sim.batch import BatchSimulation
+    from bt_nav.sim.simulation import Simulation
 
 Done = Callable[[TrialOutcome], None]
 """Called with each trial's outcome as it finishes (stores it, advances the progress bar)."""
@@ -119,6 +124,7 @@ class _Trial:
     camera: bool
     recorder: _TrackRecorder | None
     loop: ControlLoop | None = None
+    simulation: Simulation | None = None
 
 
 def run_lockstep(specs: Sequence[TrialSpec], done: Done) -> None:
@@ -162,7 +168,7 @@ def _batch_key(trial: _Trial) -> Hashable:
 def _run_batch(group: Sequence[_Trial], done: Done) -> None:
     """Step the group's loops in lockstep over one batch until every trial has ended."""
     from bt_nav.drivers.sim import SimDriver
-    from bt_nav.sim.batch import BatchSimulation
+    from bt_nav.sim import batch as batches
     from bt_nav.sim.camera import Camera
     from bt_nav.sim.simulation import Simulation
     from bt_nav.sim.world import load_world
@@ -170,14 +176,14 @@ def _run_batch(group: Sequence[_Trial], done: Done) -> None:
     first, changes = group[0].plan, group[0].spec.overrides
     assert first.world is not None, "checked in _prepare"
     world = load_world(first.world)
-    batch = BatchSimulation(
+    batch = batches.BatchSimulation(
         world_for(world, changes.gps_scale),
         first.route_name,
         robot_for(changes.speed_scale),
         seeds=[trial.plan.seed for trial in group],
     )
     for index, trial in enumerate(group):
-        simulation = Simulation.slot(batch, index)
+        trial.simulation = simulation = Simulation.slot(batch, index)
         if trial.camera:
             simulation.camera = Camera(world, seed=simulation.camera_seed)
         clock = SimClock()
@@ -201,6 +207,16 @@ def _run_batch(group: Sequence[_Trial], done: Done) -> None:
             assert loop.result is not None, "an ended loop has a result"
             done(_outcome(trial.spec, loop.result, trial.recorder))
         running = still
+        if len(running) <= batch.n_robots // 2:
+            _drop_ended(batch, running)
+
+
+def _drop_ended(batch: BatchSimulation, running: Sequence[_Trial]) -> None:
+    """Shrink the batch to the robots of the trials still running (their slots renumbered)."""
+    slots = [trial.simulation for trial in running if trial.simulation is not None]
+    batch.keep([slot.index for slot in slots])
+    for index, slot in enumerate(slots):
+        slot.index = index
 
 
 class _failing_as:  # noqa: N801 - used as a statement, like contextlib's lower-case helpers

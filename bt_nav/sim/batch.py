@@ -17,8 +17,10 @@ Arguments:
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
+from typing import TypeVar
 
 import numpy as np
 import numpy.typing as npt
@@ -195,6 +197,25 @@ class BatchSimulation:
         self._run_held(n_steps)
         return n_steps
 
+    def keep(self, robots: Sequence[int]) -> None:
+        """Drop every robot but these, which become robots 0, 1, ... in this order.
+
+        Each kept robot keeps its state and its place in its own random streams, so its trial goes on
+        exactly as before (the lockstep runner drops the robots of ended trials this way).
+        """
+        index = np.asarray(robots, dtype=np.intp)
+        self.seeds = tuple(self.seeds[i] for i in robots)
+        self.state = _rows(self.state, index)
+        self.gps = _rows(self.gps, index)
+        self._streams.keep(robots)
+        self._compass_bias_deg = self._compass_bias_deg[index]
+        self.compass_deg, self.sonar_in, self.sonar_m = (
+            self.compass_deg[index],
+            self.sonar_in[index],
+            self.sonar_m[index],
+        )
+        self.throttle_us, self.steering_us = self.throttle_us[index], self.steering_us[index]
+
     def _run_held(self, n_steps: int) -> None:
         for _ in range(n_steps):
             self._move(self.throttle_us, self.steering_us)
@@ -275,6 +296,16 @@ class BatchSimulation:
             self.time_s,
             self.sensors.gps,
         )
+
+
+_Rows = TypeVar("_Rows", kinematics.RobotState, gps.GpsState)
+
+
+def _rows(arrays: _Rows, index: npt.NDArray[np.intp]) -> _Rows:
+    """A per-robot dataclass of arrays with only the robots at `index`."""
+    return dataclasses.replace(
+        arrays, **{f.name: getattr(arrays, f.name)[index] for f in dataclasses.fields(arrays)}
+    )
 
 
 def _route_name(world: WorldModel, route_name: str | None) -> str:

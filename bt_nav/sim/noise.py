@@ -52,6 +52,11 @@ class NoiseBlocks:
         self._next += 1
         return values
 
+    def keep(self, robots: Sequence[int]) -> None:
+        """Keep only these robots (in this order); each keeps its place in its own stream."""
+        self._generators = [self._generators[i] for i in robots]
+        self._block = self._block[:, list(robots), :]
+
     def _fill(self) -> None:
         self._block = np.stack([self._refill(g) for g in self._generators], axis=1)
         self._next = 0
@@ -79,6 +84,12 @@ class Streams:
     compass: NoiseBlocks
     sonar: NoiseBlocks
     camera_seeds: tuple[int, ...]
+
+    def keep(self, robots: Sequence[int]) -> None:
+        """Keep only these robots' streams (in this order)."""
+        for blocks in (self.slip, self.gps_normal, self.gps_uniform, self.compass, self.sonar):
+            blocks.keep(robots)
+        self.camera_seeds = tuple(self.camera_seeds[i] for i in robots)
 
     @classmethod
     def from_seeds(cls, seeds: Sequence[int]) -> Streams:
