@@ -34,6 +34,7 @@ from bt_nav.sim import robot as kinematics
 from bt_nav.sim.compass import CompassConfig
 from bt_nav.sim.gps import GpsConfig
 from bt_nav.sim.noise import Streams
+from bt_nav.sim.obstacles import REACH_SLACK_M, NearObstacles, world_obstacles
 from bt_nav.sim.robot import RobotConfig
 from bt_nav.sim.robot_file import default_robot
 from bt_nav.sim.sonar import SonarConfig
@@ -110,7 +111,9 @@ class BatchSimulation:
         self.sensors = sensors if sensors is not None else SensorsConfig()
         self.seeds = tuple(int(s) for s in seeds)
         self._table = _terrain_table(world)
-        self._circles, self._segments = _obstacles(world)
+        circles, segments = world_obstacles(world)
+        sonar_reach_m = sonar.reach_m(self.sensors.sonar) + REACH_SLACK_M
+        self._near = NearObstacles(circles, segments, max(sonar_reach_m, self.robot.body_radius_m))
         self._declination_deg = declination_deg(world.frame.lat0_deg, world.frame.lon0_deg, world.date)
         self._streams = Streams.from_seeds(self.seeds)
         self._periods = (
@@ -131,6 +134,8 @@ class BatchSimulation:
         self.sonar_time_s = math.nan
         self.throttle_us: FloatArray = np.full(n, float(PULSE_NEUTRAL_US))
         self.steering_us: FloatArray = np.full(n, float(PULSE_NEUTRAL_US))
+        self._commanded: tuple[FloatArray, FloatArray] | None = None
+        """Speed and yaw rate of the held commands (`kinematics.commanded_motion`), None once changed."""
         self._sample_sensors()
 
     @property
@@ -184,9 +189,11 @@ class BatchSimulation:
         if robot is None:
             self.throttle_us = np.full(self.n_robots, throttle_us, dtype=float)
             self.steering_us = np.full(self.n_robots, steering_us, dtype=float)
-        else:
+            self._commanded = None
+        elif self.throttle_us[robot] != throttle_us or self.steering_us[robot] != steering_us:
             self.throttle_us[robot] = throttle_us
             self.steering_us[robot] = steering_us
+            self._commanded = None
 
     def advance_to(self, t_s: float) -> int:
         """Step every robot under its held command to the last physics step at or before `t_s`.
@@ -215,6 +222,7 @@ class BatchSimulation:
             self.sonar_m[index],
         )
         self.throttle_us, self.steering_us = self.throttle_us[index], self.steering_us[index]
+        self._commanded = None
 
     def _run_held(self, n_steps: int) -> None:
         for _ in range(n_steps):
@@ -225,13 +233,16 @@ class BatchSimulation:
     def _move(self, throttle: FloatArray, steering: FloatArray) -> None:
         state, cfg, dt_s = self.state, self.robot, self.sensors.physics_dt_s
         terrain = self.world.terrain_at(state.east_m, state.north_m)
-        speed_t, yaw_t = kinematics.target_motion(throttle, steering, terrain, state.grade, self._table, cfg)
+        if self._commanded is None:
+            self._commanded = kinematics.commanded_motion(throttle, steering, cfg)
+        speed_t, yaw_t = kinematics.ground_target(*self._commanded, terrain, state.grade, self._table, cfg)
         kinematics.respond(state, speed_t, yaw_t, dt_s, cfg)
         motion = kinematics.ground_motion(
             state, self._table.slip[terrain], self._streams.slip.draw(), dt_s, cfg
         )
         east, north = kinematics.proposed_position(state, motion)
-        blocked = kinematics.collides(east, north, cfg.body_radius_m, self._circles, self._segments)
+        circles, segments = self._near.around(east, north)
+        blocked = kinematics.collides(east, north, cfg.body_radius_m, circles, segments)
         ds = np.where(blocked, 0.0, motion.ds_m)
         state.east_m = np.where(blocked, state.east_m, east)
         state.north_m = np.where(blocked, state.north_m, north)
@@ -272,12 +283,13 @@ class BatchSimulation:
 
     def _sample_sonar(self) -> None:
         state = self.state
+        circles, segments = self._near.around(state.east_m, state.north_m)
         self.sonar_in, self.sonar_m = sonar.read_sonars(
             state.east_m,
             state.north_m,
             state.heading_deg,
-            self._circles,
-            self._segments,
+            circles,
+            segments,
             self._streams.sonar.draw(),
             self.sensors.sonar,
         )
@@ -318,9 +330,3 @@ def _route_name(world: WorldModel, route_name: str | None) -> str:
 
 def _terrain_table(world: WorldModel) -> kinematics.TerrainTable:
     return kinematics.TerrainTable.from_classes(tuple(world.terrain_classes))
-
-
-def _obstacles(world: WorldModel) -> tuple[FloatArray, FloatArray]:
-    circles = np.asarray(world.obstacle_circles, dtype=float).reshape(-1, 3)
-    segments = np.asarray(world.obstacle_segments, dtype=float).reshape(-1, 5)
-    return circles, segments

@@ -288,10 +288,22 @@ def target_motion(
 ) -> tuple[FloatArray, FloatArray]:
     """Speed (m/s) and yaw rate (rad/s) the robot settles to on its ground and slope."""
     speed, yaw = commanded_motion(throttle_us, steering_us, config)
+    return ground_target(speed, yaw, terrain_id, grade, table, config)
+
+
+def ground_target(
+    speed_mps: FloatArray,
+    yaw_rps: FloatArray,
+    terrain_id: IntArray,
+    grade: FloatArray,
+    table: TerrainTable,
+    config: RobotConfig,
+) -> tuple[FloatArray, FloatArray]:
+    """`target_motion` from the command's `commanded_motion` (which a held command computes once)."""
     cap = table.max_speed_mps[terrain_id]
-    kept = speed * table.speed_factor[terrain_id]
+    kept = speed_mps * table.speed_factor[terrain_id]
     speed = np.minimum(np.maximum(kept, -cap), cap) * slope_factor(grade, config)
-    return speed, yaw * table.turn_efficiency[terrain_id]
+    return speed, yaw_rps * table.turn_efficiency[terrain_id]
 
 
 @dataclass(frozen=True, slots=True)
