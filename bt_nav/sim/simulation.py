@@ -27,6 +27,7 @@ Arguments:
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from typing import Any, Protocol
@@ -209,7 +210,7 @@ class Simulation:
     def pose(self) -> TruePose:
         """The true pose now."""
         state, i = self.batch.state, self.index
-        heading = float(np.mod(np.degrees(state.heading_rad[i]), 360.0))  # `RobotState.heading_deg`
+        heading = math.degrees(state.heading_rad[i]) % 360.0  # `RobotState.heading_deg`: the same IEEE ops
         return TruePose(float(state.east_m[i]), float(state.north_m[i]), 0.0 if heading >= 360.0 else heading)
 
     @property
