@@ -8,7 +8,14 @@ from pathlib import Path
 import pytest
 
 from bt_nav.experiments import lockstep
-from bt_nav.experiments.protocol import ENCINITAS_HIGH, ENCINITAS_LOW, Overrides, expand
+from bt_nav.experiments.protocol import (
+    ALDRICH_HIGH,
+    ALDRICH_ROAD,
+    ENCINITAS_HIGH,
+    ENCINITAS_LOW,
+    Overrides,
+    expand,
+)
 from bt_nav.experiments.results import TrialOutcome
 from bt_nav.experiments.runner import CHUNK_TRIALS, chunks, run_chunk, run_one
 from bt_nav.sim import batch as batch_module
@@ -40,11 +47,14 @@ def test_trials_in_one_batch_equal_the_same_trials_run_alone(monkeypatch: pytest
     assert len({o.rows for o in alone}) > 1  # different seeds and serotonin: different trials
 
 
-def test_chunks_keep_a_park_together_and_feed_every_worker() -> None:
-    specs = expand([ENCINITAS_LOW, ENCINITAS_HIGH], 9, TREES)  # 108 trials in one park
+def test_chunks_keep_a_park_together_feed_every_worker_and_spread_road_following() -> None:
+    specs = expand([ENCINITAS_LOW, ENCINITAS_HIGH, ALDRICH_HIGH, ALDRICH_ROAD], 9, TREES)
     jobs = chunks(specs, workers=2)
     assert sorted(s.seed for job in jobs for s in job) == sorted(s.seed for s in specs)
-    assert len(jobs) >= 2 and max(len(job) for job in jobs) <= CHUNK_TRIALS
+    assert all(len({s.world for s in job}) == 1 for job in jobs)  # 108 Encinitas, 45 Aldrich trials
+    assert len(jobs) == 5 and max(len(job) for job in jobs) <= CHUNK_TRIALS
+    road = [sum(s.condition == ALDRICH_ROAD.key for s in job) for job in jobs if job[0].world == "aldrich"]
+    assert road == [5, 4]  # the costly road-following trials are dealt out, not left to one job
 
 
 def test_a_failing_trial_of_a_batch_is_named(tmp_path: Path) -> None:

@@ -42,9 +42,9 @@ from bt_nav.experiments.results import TrialOutcome
 from bt_nav.experiments.store import OutcomeStore, read_outcomes
 
 Backend = Literal["local", "ray"]
-CHUNK_TRIALS = 100
-"""Most trials a worker runs in one lockstep batch (a Ray task or a pool job): enough to amortise the
-simulator's vectorised step, few enough to keep both cores busy to the end and the progress bar moving."""
+CHUNK_TRIALS = 50
+"""Most trials a worker runs in one job (a pool job or a Ray task) of lockstep batches: enough to
+amortise the simulator's vectorised step, few enough that the last jobs keep both cores busy."""
 
 
 def run_one(spec: TrialSpec) -> TrialOutcome:
@@ -64,8 +64,9 @@ def chunks(specs: Sequence[TrialSpec], workers: int) -> list[list[TrialSpec]]:
     """Specs split into jobs of at most `CHUNK_TRIALS`, each of trials likely to share a batch.
 
     Specs are grouped by world and the overrides that change the simulator (the worker groups them
-    again exactly), and each group is cut into about equal jobs, at least `workers` of them when it
-    is big enough.
+    again exactly); each group is dealt out round-robin to about equal jobs, at least `workers` of
+    them when it is big enough, so that the costly trials of a group (road following) are spread
+    over its jobs instead of filling the last one.
     """
     groups: dict[tuple[object, ...], list[TrialSpec]] = {}
     for spec in specs:
@@ -75,8 +76,7 @@ def chunks(specs: Sequence[TrialSpec], workers: int) -> list[list[TrialSpec]]:
     jobs: list[list[TrialSpec]] = []
     for group in groups.values():
         count = max(-(-len(group) // CHUNK_TRIALS), min(workers, len(group)))
-        size = -(-len(group) // count)
-        jobs.extend(group[i : i + size] for i in range(0, len(group), size))
+        jobs.extend(group[i::count] for i in range(count))
     return jobs
 
 
