@@ -1,10 +1,12 @@
 """Run many trials in worker processes (or on a Ray cluster), each from its own seed, with a progress bar.
 
 Every trial is a pure function of its `TrialSpec` (`run_one`): the mission file, the overrides and the
-seed fix every random stream, so results do not depend on which worker ran a trial or on how many
-workers there were, and `run_trials` returns them in the order of the specs. Given a store
-(`bt_nav.experiments.store`), each outcome is on disk as soon as its trial finishes, and a resumed run
-runs only the trials the store does not hold yet.
+seed fix every random stream, so results do not depend on which worker ran a trial, on how many
+workers there were or on which trials shared its lockstep batch (`bt_nav.experiments.lockstep`), and
+`run_trials` returns them in the order of the specs. Workers get jobs of trials likely to share a
+batch (`chunks`). Given a store (`bt_nav.experiments.store`), each outcome is on disk as soon as its
+job hands it back (one worker: as each trial ends), and a resumed run runs only the trials the store
+does not hold yet.
 
 Local workers are started with the ``spawn`` context: the parent holds threads (rich's progress
 refresh thread, and any BLAS/torch pools that imports start), and forking a threaded process can
