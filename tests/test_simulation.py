@@ -267,8 +267,8 @@ def _state_row(sim: BatchSimulation, i: int) -> np.ndarray:
 
 
 @pytest.mark.parametrize("world_name", ["encinitas", "aldrich"])
-def test_the_python_float_path_of_one_robot_equals_the_batch_path_on_real_worlds(world_name: str) -> None:
-    """A batch of one (Python floats, nearby obstacles only) against robot 0 of a batch of two (numpy)."""
+def test_a_batch_of_one_equals_robot_0_of_a_batch_of_two_on_real_worlds(world_name: str) -> None:
+    """What a one-robot `Simulation` steps (a batch of one) against robot 0 of a batch of two."""
     from bt_nav.sim.world import load_world
 
     world = load_world(world_name)
@@ -287,18 +287,18 @@ def test_the_python_float_path_of_one_robot_equals_the_batch_path_on_real_worlds
 
 
 def test_the_terrain_lookup_of_one_point_equals_the_worlds_queries() -> None:
-    from bt_nav.sim.simulation import _TerrainLookup
+    from bt_nav.sim.terrain_lookup import TerrainLookup
     from bt_nav.sim.world import load_world
 
     world = load_world("aldrich")
-    lookup = _TerrainLookup.of(world)
+    lookup = TerrainLookup.of(world)
     assert lookup.ids is not None
     rng = np.random.default_rng(1)
     east, north = rng.uniform(-250.0, 250.0, 3000), rng.uniform(-250.0, 250.0, 3000)  # some off the map
     terrain, paved = world.terrain_at(east, north), world.on_sidewalk(east, north)
     assert [lookup.terrain(e, n) for e, n in zip(east, north, strict=True)] == terrain.tolist()
     assert [lookup.on_sidewalk(e, n) for e, n in zip(east, north, strict=True)] == paved.tolist()
-    flat = _TerrainLookup.of(FlatWorld())
+    flat = TerrainLookup.of(FlatWorld())
     assert flat.ids is None and flat.terrain(150.0, 0.0) == 1 and not flat.on_sidewalk(150.0, 0.0)
 
 
@@ -312,3 +312,20 @@ def test_holding_a_command_over_many_steps_equals_stepping_one_at_a_time() -> No
             stepped.step(*command)
         np.testing.assert_array_equal(_state_row(held, 0), _state_row(stepped, 0))
     assert held.state.distance_m[0] > 0.0
+
+
+def test_a_batch_that_drops_robots_goes_on_as_if_it_had_kept_them() -> None:
+    full = BatchSimulation(_world(), seeds=(3, 7, 11))
+    kept = BatchSimulation(_world(), seeds=(3, 7, 11))
+    for k in range(300):
+        if k == 137:  # mid-block of the noise streams
+            kept.keep([2, 0])
+        full.step(*_commands(k, 3))
+        throttle, steering = _commands(k, 3)
+        if k < 137:
+            kept.step(throttle, steering)
+        else:
+            kept.step(throttle[[2, 0]], steering[[2, 0]])
+    assert kept.n_robots == 2 and kept.seeds == (11, 3)
+    for new, old in enumerate((2, 0)):
+        np.testing.assert_array_equal(_state_row(kept, new), _state_row(full, old))

@@ -2,8 +2,7 @@
 
 The model is the lab's robot (DESIGN.md §5): a Dagu Wild Thumper 6WD chassis whose motor controller
 receives a throttle and a steering pulse and mixes them into left and right wheel speeds. Every
-function works on arrays over robots, so one robot and a batch of thousands share the same maths
-(`collides_one` is `collides` for one robot in Python floats, for the simulator's one-robot path).
+function works on arrays over robots, so one robot and a batch of thousands share the same maths.
 
 Description:
     Each side's pulse is ``throttle ± steering_mix × steering`` offset from 1500 µs; a side's wheel
@@ -38,119 +37,17 @@ Energy:
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
-from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from bt_nav.blackboard.command import PULSE_NEUTRAL_US
 from bt_nav.errors import ConfigError
+from bt_nav.sim.robot_config import RobotConfig as RobotConfig  # the parameters of this model
 from bt_nav.sim.world_model import FloatArray, IntArray, TerrainClassModel
 
 GRAVITY_MPS2 = 9.80665
-
-
-class RobotConfig(BaseModel):
-    """Physical parameters of the simulated robot; defaults model the lab's Wild Thumper 6WD.
-
-    The pulse-to-speed curve has an assumed shape ("slow", 1600 µs, about half of "fast", 1700 µs;
-    full throttle about 1.4 times fast) scaled by `speed_scale`, which is calibrated: the simulated
-    robot must drive the paper's Aldrich course in its 6:01 (`bt-nav experiment calibrate` writes the
-    value to ``bt_nav/worlds/robot.yaml``, which `default_robot` reads).
-    """
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-    mass_kg: float = Field(
-        3.3,
-        gt=0.0,
-        description="Total mass: chassis about 2.7 kg plus phone, IOIO, sonars and battery "
-        "(assumed 0.6 kg), kg.",
-    )
-    track_m: float = Field(
-        0.30, gt=0.0, description="Distance between left and right wheel centres (assumed), m."
-    )
-    body_radius_m: float = Field(
-        0.25,
-        gt=0.0,
-        description="Radius of the circle that bounds the chassis for collisions "
-        "(assumed from a roughly 0.43 m x 0.32 m footprint), m.",
-    )
-    pulse_offsets_us: tuple[float, ...] = Field(
-        (0.0, 40.0, 100.0, 200.0, 500.0),
-        description="Side pulse offsets from neutral at which `pulse_speeds_mps` apply, µs "
-        "(increasing; the first two bound the controller dead-band, assumed ±40 µs).",
-    )
-    pulse_speeds_mps: tuple[float, ...] = Field(
-        (0.0, 0.0, 0.45, 0.85, 1.2),
-        description="Wheel ground speed at each offset in `pulse_offsets_us` before `speed_scale` "
-        "(the curve's shape is assumed, see class doc), m/s.",
-    )
-    speed_scale: float = Field(
-        1.0,
-        gt=0.0,
-        description="Factor on `pulse_speeds_mps`: the robot's effective speed, calibrated on the "
-        "paper's Aldrich course time (robot.yaml).",
-    )
-    steering_mix: float = Field(
-        0.5,
-        gt=0.0,
-        description="Fraction of the steering offset added to one side and taken from the other "
-        "(assumed: gives a turn radius of about 2 m at fast + turn on pavement).",
-    )
-    speed_tau_s: float = Field(0.3, gt=0.0, description="Time constant of the speed response (assumed), s.")
-    yaw_tau_s: float = Field(0.2, gt=0.0, description="Time constant of the yaw-rate response (assumed), s.")
-    rest_speed_mps: float = Field(
-        0.01,
-        ge=0.0,
-        description="Wheel speed below which friction stops a robot commanded to stop (assumed), m/s.",
-    )
-    slope_speed_gain: float = Field(
-        3.0,
-        ge=0.0,
-        description="Fractional speed loss per unit up-grade (assumed: a 10 % grade costs 30 %, "
-        "small geared DC motors slow roughly linearly with load).",
-    )
-    min_slope_factor: float = Field(
-        0.3, gt=0.0, le=1.0, description="Smallest speed factor a slope can impose (assumed)."
-    )
-    max_slope_factor: float = Field(
-        1.1, ge=1.0, description="Largest speed factor a down-slope can impose (assumed)."
-    )
-    slip_noise: float = Field(
-        0.5,
-        ge=0.0,
-        description="Relative standard deviation of the terrain's slip from step to step (assumed).",
-    )
-    yaw_noise_rad_per_sqrt_m: float = Field(
-        0.01,
-        ge=0.0,
-        description="Heading random walk per square-root metre driven (assumed: about 2 degrees "
-        "of drift over 10 m of nominally straight driving), rad/sqrt(m).",
-    )
-    yaw_slip_noise: float = Field(
-        0.1, ge=0.0, description="Relative standard deviation of the realised yaw rate (assumed)."
-    )
-    lateral_friction: float = Field(
-        0.5,
-        ge=0.0,
-        description="Lateral (scrubbing) friction coefficient of rubber tyres on park ground "
-        "(assumed, typical 0.4-0.7).",
-    )
-
-    @model_validator(mode="after")
-    def _check_curve(self) -> RobotConfig:
-        offsets = np.asarray(self.pulse_offsets_us)
-        if len(offsets) != len(self.pulse_speeds_mps) or len(offsets) < 2:
-            raise ConfigError(
-                "Expected `pulse_offsets_us` and `pulse_speeds_mps` to have the same length >= 2, "
-                f"actually: {len(offsets)} and {len(self.pulse_speeds_mps)}"
-            )
-        if np.any(np.diff(offsets) <= 0.0):
-            raise ConfigError(f"Expected `pulse_offsets_us` to increase, actually: {self.pulse_offsets_us}")
-        return self
 
 
 @dataclass(frozen=True, slots=True)
@@ -290,10 +187,22 @@ def target_motion(
 ) -> tuple[FloatArray, FloatArray]:
     """Speed (m/s) and yaw rate (rad/s) the robot settles to on its ground and slope."""
     speed, yaw = commanded_motion(throttle_us, steering_us, config)
+    return ground_target(speed, yaw, terrain_id, grade, table, config)
+
+
+def ground_target(
+    speed_mps: FloatArray,
+    yaw_rps: FloatArray,
+    terrain_id: IntArray,
+    grade: FloatArray,
+    table: TerrainTable,
+    config: RobotConfig,
+) -> tuple[FloatArray, FloatArray]:
+    """`target_motion` from the command's `commanded_motion` (which a held command computes once)."""
     cap = table.max_speed_mps[terrain_id]
-    kept = speed * table.speed_factor[terrain_id]
+    kept = speed_mps * table.speed_factor[terrain_id]
     speed = np.minimum(np.maximum(kept, -cap), cap) * slope_factor(grade, config)
-    return speed, yaw * table.turn_efficiency[terrain_id]
+    return speed, yaw_rps * table.turn_efficiency[terrain_id]
 
 
 @dataclass(frozen=True, slots=True)
@@ -427,38 +336,6 @@ def collides(
         gap = _distance_to_segments(east_m, north_m, segments) - segments[None, :, 4]
         hit |= np.any(gap < radius_m, axis=1)
     return hit
-
-
-def collides_one(
-    east_m: float,
-    north_m: float,
-    radius_m: float,
-    circles: tuple[tuple[float, float, float], ...],
-    segments: tuple[tuple[float, float, float, float, float], ...],
-) -> bool:
-    """`collides` for one robot in Python floats, with the same arithmetic (so the same answer).
-
-    Args:
-        east_m: East position, m.
-        north_m: North position, m.
-        radius_m: Radius of the robot's bounding disc, m.
-        circles: Round obstacles: east, north, radius (m).
-        segments: Straight obstacles: e1, n1, e2, n2, half-thickness (m).
-    """
-    for ce, cn, r in circles:
-        de, dn = east_m - ce, north_m - cn
-        reach = r + radius_m
-        if de * de + dn * dn < reach * reach:
-            return True
-    for e1, n1, e2, n2, half in segments:
-        de, dn = e2 - e1, n2 - n1
-        length2 = max(de * de + dn * dn, 1e-12)
-        pe, pn = east_m - e1, north_m - n1
-        t = min(max((pe * de + pn * dn) / length2, 0.0), 1.0)
-        ce, cn = pe - t * de, pn - t * dn
-        if math.sqrt(ce * ce + cn * cn) - half < radius_m:
-            return True
-    return False
 
 
 def _distance_to_segments(east_m: FloatArray, north_m: FloatArray, segments: FloatArray) -> FloatArray:
