@@ -14,7 +14,6 @@ Usage: ``python benchmarks/road_tradeoff.py [--seeds 20] [--first-seed 0] [--wor
 from __future__ import annotations
 
 import argparse
-import math
 import statistics
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -25,40 +24,17 @@ import numpy as np
 import torch
 from scipy import stats
 
-from bt_nav.blackboard.events import Event
 from bt_nav.blackboard.mission import WaypointOutcome
 from bt_nav.missions.loader import load_mission
-from bt_nav.runner import StepRecord
 from bt_nav.settings import resolve_settings
+from bt_nav.sim.world import load_world
+from bt_nav.training.online import RouteMeter
+from bt_nav.training.paths import Route
 from bt_nav.trial import plan_trial, run_trial
 
 TREES = Path(__file__).resolve().parents[1] / "trees"
 MISSIONS = {"road": "aldrich_road_following.yaml", "shortcut": "aldrich_high.yaml"}
 BOOTSTRAP = 5000
-
-
-class _PavedDistance:
-    """Adds up ground-truth distance driven, and the part of it on paved ground (a `LoopObserver`)."""
-
-    def __init__(self) -> None:
-        self.total_m = 0.0
-        self.paved_m = 0.0
-        self._last: tuple[float, float] | None = None
-
-    def on_event(self, event: Event) -> None:
-        """Events are not needed."""
-
-    def on_step(self, step: StepRecord) -> None:
-        """Add the distance since the previous step, to paved ground when the robot is on it now."""
-        truth = step.snapshot.truth
-        if not truth:
-            return
-        here = (truth["east_m"], truth["north_m"])
-        if self._last is not None:
-            d = math.hypot(here[0] - self._last[0], here[1] - self._last[1])
-            self.total_m += d
-            self.paved_m += d * truth["on_sidewalk"]
-        self._last = here
 
 
 @dataclass(frozen=True)
@@ -83,7 +59,8 @@ def run_one(kind: str, seed: int, time_limit_s: float) -> Run:
     plan = plan_trial(
         load_mission(TREES / MISSIONS[kind]), resolve_settings(seed=seed, time_limit_s=time_limit_s)
     )
-    paved = _PavedDistance()
+    assert plan.world is not None and plan.route_name is not None, "both missions drive a world route"
+    paved = RouteMeter(Route.of_world(load_world(plan.world), plan.route_name))
     result = run_trial(plan, observers=(paved,))
     outcomes = [r.outcome for r in result.records]
     return Run(
@@ -93,8 +70,8 @@ def run_one(kind: str, seed: int, time_limit_s: float) -> Run:
         skipped=sum(o == WaypointOutcome.SKIPPED for o in outcomes),
         time_s=result.elapsed_s,
         energy_kj=sum(r.energy_j for r in result.records) / 1e3,
-        distance_m=paved.total_m,
-        paved_fraction=paved.paved_m / paved.total_m if paved.total_m > 0 else 0.0,
+        distance_m=paved.distance_m,
+        paved_fraction=paved.paved_m / paved.distance_m if paved.distance_m > 0 else 0.0,
         wall_s=time.perf_counter() - start,
     )
 

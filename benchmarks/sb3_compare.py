@@ -1,15 +1,16 @@
 """Our DQN vs Stable-Baselines3's DQN on ``bt_nav/SidewalkFollow-v0``, with the same step budget.
 
 Trains our `DQNAgent` for `--episodes` episodes in the training park (as ``bt-nav train dqn`` does),
-counts the actions it took, then trains SB3's ``DQN("MlpPolicy", env)`` (the 2 x 30 x 40 mask stack is
-too small for SB3's NatureCNN) for exactly that many timesteps on the same environment, with the
+counts the actions it took, then trains SB3's ``DQN("MultiInputPolicy", env)`` (the observation is
+the 2 x 30 x 40 mask stack, too small for SB3's NatureCNN, and the bearing to the waypoint: SB3
+flattens both into its MLP) for exactly that many timesteps on the same environment, with the
 learning settings matched to ours (gamma, learning rate, batch, buffer, learning starts, target sync,
 one gradient step per action, the same epsilon schedule). Both drive the 300 m held-out course
 (the longest sidewalk of the held-out park, true masks) greedily, and with our waypoint tie-break
-applied to their Q-values, from 20 seeds; the report gives each one's progress along the course and
-share on the sidewalk with 95 % intervals, and the ours/SB3 ratio of progress.
+applied to their Q-values, from 20 seeds; the report gives each one's route progress along the course
+and share on the sidewalk with 95 % intervals, and the ours/SB3 ratios of both.
 
-Needs the optional extra: ``pip install -c constraints.txt -e '.[sb3]'``.
+Needs the sb3 extra (``make install`` has it).
 Usage: ``python benchmarks/sb3_compare.py [--episodes 200] [--steps 100] [--seed 0]``.
 """
 
@@ -22,10 +23,10 @@ import numpy as np
 import torch
 from stable_baselines3 import DQN
 
-from bt_nav.policies.dqn import DQNAgent, DQNConfig
+from bt_nav.policies.dqn import DQNAgent, DQNConfig, Observation
 from bt_nav.randomness import seed_everything
 from bt_nav.training.dqn_training import train_in_env
-from bt_nav.training.runs import FAST_THROTTLE_US, evaluate_course
+from bt_nav.training.runs import FAST_THROTTLE_US, dqn_config_for, evaluate_course
 from bt_nav.training.sidewalk_env import SidewalkFollowEnv
 
 
@@ -36,10 +37,11 @@ class _SB3Agent(DQNAgent):
         super().__init__(config.model_copy(update={"buffer_size": 1}))  # the buffer is SB3's
         self.model = model
 
-    def q_values(self, obs: np.ndarray) -> np.ndarray:
+    def q_values(self, obs: Observation) -> np.ndarray:
         """SB3's Q-values of one observation."""
+        tensors, _ = self.model.policy.obs_to_tensor(obs)
         with torch.no_grad():
-            values = self.model.q_net(torch.as_tensor(obs, dtype=torch.float32)[None])
+            values = self.model.q_net(tensors)
         return np.asarray(values[0].numpy(), dtype=np.float32)
 
 
@@ -56,27 +58,22 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(1)
     seed_everything(args.seed)
-    config = DQNConfig()
+
+    def env() -> SidewalkFollowEnv:
+        return SidewalkFollowEnv(
+            args.world, max_steps=args.steps, terminate_off_sidewalk=False, throttle_us=FAST_THROTTLE_US
+        )
 
     start = time.perf_counter()
+    config = dqn_config_for(env())
     ours = DQNAgent(config, args.seed)
-    train_in_env(
-        ours,
-        SidewalkFollowEnv(
-            args.world, max_steps=args.steps, terminate_off_sidewalk=False, throttle_us=FAST_THROTTLE_US
-        ),
-        args.episodes,
-        args.seed,
-    )
+    train_in_env(ours, env(), args.episodes, args.seed)
     ours_s, budget = time.perf_counter() - start, ours.steps
 
     start = time.perf_counter()
-    env = SidewalkFollowEnv(
-        args.world, max_steps=args.steps, terminate_off_sidewalk=False, throttle_us=FAST_THROTTLE_US
-    )
     model = DQN(
-        "MlpPolicy",
-        env,
+        "MultiInputPolicy",
+        env(),
         learning_rate=config.learning_rate,
         buffer_size=config.buffer_size,
         learning_starts=config.learning_starts,
@@ -106,7 +103,11 @@ def main() -> None:
         a = evaluate_course(ours, args.test_world, args.course_m, margin, seeds)
         b = evaluate_course(theirs, args.test_world, args.course_m, margin, seeds)
         ratio = a.progress_m.mean / b.progress_m.mean if b.progress_m.mean > 0 else float("inf")
-        print(f"  {label}\n    ours {a.text()}\n    SB3  {b.text()}\n    progress ours / SB3 {ratio:.2f}")
+        share = a.on_sidewalk.mean / b.on_sidewalk.mean
+        print(
+            f"  {label}\n    ours {a.text()}\n    SB3  {b.text()}\n"
+            f"    ours / SB3: progress {ratio:.2f}, share on the sidewalk {share:.2f}"
+        )
 
 
 if __name__ == "__main__":

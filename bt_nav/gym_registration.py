@@ -17,7 +17,7 @@ from types import ModuleType
 from typing import Any
 
 SIDEWALK_FOLLOW = "bt_nav/SidewalkFollow-v0"
-"""Road masks (float stack) in, five steering actions out: the DQN's environment."""
+"""Road masks (float stack) and the bearing to the waypoint in, five steering actions out: the DQN's env."""
 SIDEWALK_FOLLOW_IMAGE = "bt_nav/SidewalkFollowImage-v0"
 """The same task with uint8 height x width x stack mask images, large enough for SB3's CnnPolicy."""
 MAX_EPISODE_STEPS = 100
@@ -25,7 +25,12 @@ MAX_EPISODE_STEPS = 100
 _ENTRY_POINT = "bt_nav.training.sidewalk_env:SidewalkFollowEnv"
 _SPECS: dict[str, dict[str, Any]] = {
     SIDEWALK_FOLLOW: {},
-    SIDEWALK_FOLLOW_IMAGE: {"observation": "mask_image", "mask_width": 80, "mask_height": 60},
+    SIDEWALK_FOLLOW_IMAGE: {
+        "observation": "mask_image",
+        "mask_width": 80,
+        "mask_height": 60,
+        "include_bearing": False,  # the image alone, as SB3's CnnPolicy takes it
+    },
 }
 
 

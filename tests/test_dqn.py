@@ -14,26 +14,31 @@ from bt_nav.policies.dqn import (
     DQNConfig,
     MaskStack,
     ReplayBuffer,
+    bearing_features,
     choose_toward,
     footprint_on_road,
     linear_epsilon,
 )
 
 torch.set_num_threads(1)
-TINY = DQNConfig(mask_width=16, mask_height=12, hidden=16, batch_size=8, learning_starts=8, buffer_size=64)
+TINY = DQNConfig(
+    mask_width=16, mask_height=12, hidden=16, batch_size=8, learning_starts=8, buffer_size=64, bearing=False
+)
 
 
 def test_replay_buffer_is_preallocated_and_wraps() -> None:
-    buffer = ReplayBuffer(4, (1, 2, 2), np.random.default_rng(0))
-    assert buffer.obs.shape == (4, 1, 2, 2) and buffer.obs.dtype == np.uint8
+    config = DQNConfig(stack=1, mask_width=8, mask_height=8)
+    buffer = ReplayBuffer(4, config, np.random.default_rng(0))
+    assert buffer.obs.shape == (4, 1, 8, 8) and buffer.obs.dtype == np.uint8
     for i in range(6):
-        buffer.add(
-            np.full((1, 2, 2), i / 10, np.float32), i % 5, float(i), np.ones((1, 2, 2), np.float32), i == 5
-        )
+        obs = {"image": np.full((1, 8, 8), i / 10, np.float32), "bearing": np.array([0.0, 1.0], np.float32)}
+        nxt = {"image": np.ones((1, 8, 8), np.float32), "bearing": np.array([1.0, 0.0], np.float32)}
+        buffer.add(obs, i % 5, float(i), nxt, i == 5)
     assert len(buffer) == 4
     assert sorted(buffer.rewards.tolist()) == [2.0, 3.0, 4.0, 5.0]
-    obs, actions, rewards, next_obs, terminated = buffer.sample(16)
-    assert obs.shape == (16, 1, 2, 2) and next_obs.max() == pytest.approx(1.0)
+    obs, bearing, actions, rewards, next_obs, next_bearing, terminated = buffer.sample(16)
+    assert obs.shape == (16, 1, 8, 8) and next_obs.max() == pytest.approx(1.0)
+    assert bearing[:, 1].min() == 1.0 and next_bearing[:, 0].min() == 1.0
     assert set(rewards.tolist()) <= {2.0, 3.0, 4.0, 5.0} and actions.dtype == torch.int64
     assert terminated.dtype == torch.float32
 
@@ -101,14 +106,34 @@ def test_footprint_is_the_ground_just_ahead() -> None:
     assert footprint_on_road(mask)
 
 
-def test_checkpoint_round_trip(tmp_path: Path) -> None:
-    agent = DQNAgent(TINY, seed=3)
+def test_checkpoint_round_trip_resumes_the_exploration_schedule(tmp_path: Path) -> None:
+    agent = DQNAgent(TINY.model_copy(update={"epsilon_decay_steps": 100}), seed=3)
+    agent.steps = 40
     agent.save(tmp_path / "dqn.pt")
     loaded = DQNAgent.load(tmp_path / "dqn.pt")
     obs = np.random.default_rng(0).random(TINY.observation_shape, dtype=np.float32)
-    assert loaded.config == TINY
-    assert loaded.epsilon == pytest.approx(TINY.epsilon_end)  # trained: no exploring from scratch
+    assert loaded.config == agent.config
+    assert loaded.steps == 40 and loaded.epsilon == pytest.approx(agent.epsilon)
     np.testing.assert_array_equal(loaded.q_values(obs), agent.q_values(obs))
+
+
+def test_a_checkpoint_without_an_action_count_counts_as_trained(tmp_path: Path) -> None:
+    path = tmp_path / "dqn.pt"
+    DQNAgent(TINY).save(path)
+    payload = torch.load(path, weights_only=True)
+    del payload["state_dict"]["agent.actions_taken"]
+    torch.save(payload, path)
+    assert DQNAgent.load(path).epsilon == pytest.approx(TINY.epsilon_end)
+
+
+def test_the_bearing_reaches_the_q_values() -> None:
+    agent = DQNAgent(TINY.model_copy(update={"bearing": True}), seed=0)
+    image = np.zeros(TINY.observation_shape, np.float32)
+    left = agent.q_values({"image": image, "bearing": bearing_features(-90.0)})
+    right = agent.q_values({"image": image, "bearing": bearing_features(90.0)})
+    assert not np.array_equal(left, right)
+    with pytest.raises(ConfigError, match="bearing"):
+        agent.q_values(image)
 
 
 def test_corrupted_checkpoint_names_the_file(tmp_path: Path) -> None:

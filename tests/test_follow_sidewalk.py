@@ -166,7 +166,8 @@ def test_holds_each_action_for_one_second_of_clock_time() -> None:
 @pytest.mark.parametrize(
     ("q", "heading_deg", "steering_us"),
     [
-        ([0, 0, 1.0, 0.8, 0], 300.0, 1575),  # target 60° right, slight right near-best: take it
+        ([-5, -5, 1.0, 0.8, -5], 300.0, 1575),  # target 60° right, slight right near-best: take it
+        ([0, 0, 1.0, 0.8, 0], 300.0, 1600),  # sharp right too: at fast it turns 37°, nearest to 60°
         ([-5, -5, 1.0, -5, -5], 300.0, 1500),  # turns far below the best: stay straight
         ([0.5, 0, 1.0, 0, 0], 80.0, 1400),  # target 80° left: sharp left within the margin
         ([0, 0.9, 1.0, 0, 0], 0.0, 1500),  # on the bearing already: straight
@@ -355,3 +356,35 @@ def test_learning_needs_the_control_loop_to_take_its_learner() -> None:
     follow = create_follow_sidewalk(agent=ScriptedAgent([0, 0, 1, 0, 0]), segmenter=_road, learn=True)
     with pytest.raises(ConfigError, match=r"needs setup\(add_observer=\.\.\.\)"):
         follow.setup(clock=SimClock(), streams=RandomStreams(0))
+
+
+class RecordingAgent(ScriptedAgent):
+    """A scripted DQN that keeps what it was shown."""
+
+    def __init__(self) -> None:
+        super().__init__([0, 0, 1, 0, 0])
+        self.seen: list[object] = []
+
+    def q_values(self, obs: object) -> np.ndarray:  # type: ignore[override]
+        self.seen.append(obs)
+        return super().q_values(obs)  # type: ignore[arg-type]
+
+
+def test_the_dqn_sees_the_masks_and_the_bearing_to_the_waypoint() -> None:
+    agent = RecordingAgent()
+    harness = _harness(agent)
+    _sensors(heading_deg=300.0)(harness)  # the waypoint lies 60° to the right
+    harness.tick()
+    (obs,) = agent.seen
+    assert obs["image"].shape == CONFIG.observation_shape  # type: ignore[index]
+    np.testing.assert_allclose(obs["bearing"], [np.sin(np.pi / 3), np.cos(np.pi / 3)], atol=1e-3)  # type: ignore[index]
+
+
+def test_online_reward_adds_the_metres_gained_toward_the_waypoint() -> None:
+    agent = DQNAgent(CONFIG.model_copy(update={"epsilon_decay_steps": 1}))
+    harness = _harness(agent, learn=True)
+    for second in range(4):  # one fix a second, each 2 m closer to the waypoint
+        for _ in range(10):
+            _sensors(distance_m=50.0 - 2.0 * second)(harness)
+            harness.tick()
+    assert agent.buffer.rewards[:3].tolist() == pytest.approx([3.0, 3.0, 3.0], abs=0.01)  # 1 + 2 m

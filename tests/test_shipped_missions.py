@@ -14,7 +14,10 @@ TREES = sorted((Path(__file__).parents[1] / "trees").glob("*.yaml"))
 
 
 @pytest.mark.parametrize("path", TREES, ids=[p.stem for p in TREES])
-def test_shipped_mission_runs_in_the_simulator(path: Path) -> None:
+def test_shipped_mission_runs_in_the_simulator(
+    path: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.chdir(tmp_path)  # the learning mission keeps its weights under the working folder
     plan = plan_trial(load_mission(path), resolve_settings(seed=5, time_limit_s=90.0))
     result = run_trial(plan)
     assert result.reason in ("complete", "time_limit")

@@ -8,6 +8,7 @@ import sys
 import gymnasium
 import numpy as np
 import pytest
+import stable_baselines3 as sb3  # the sb3 extra: `make install` has it
 import torch
 from gymnasium.utils.env_checker import check_env
 
@@ -15,8 +16,10 @@ from bt_nav.errors import ConfigError
 from bt_nav.gym_registration import SIDEWALK_FOLLOW, SIDEWALK_FOLLOW_IMAGE
 from bt_nav.policies.dqn import DQNAgent, DQNConfig
 from bt_nav.sim.world import load_world
+from bt_nav.training.course import drive_course
 from bt_nav.training.dqn_training import train_in_env
-from bt_nav.training.sidewalk_env import SidewalkFollowEnv, drive_course, longest_sidewalk
+from bt_nav.training.paths import longest_sidewalk
+from bt_nav.training.sidewalk_env import SidewalkFollowEnv
 
 torch.set_num_threads(1)
 
@@ -36,9 +39,11 @@ def test_import_bt_nav_registers_the_envs_whichever_is_imported_first(imports: s
         f"{imports}\n"
         "env = gymnasium.make('bt_nav/SidewalkFollow-v0')\n"
         "image = gymnasium.make('bt_nav/SidewalkFollowImage-v0')\n"
-        "print(env.spec.max_episode_steps, env.reset(seed=0)[0].shape, image.reset(seed=0)[0].dtype)\n"
+        "obs = env.reset(seed=0)[0]\n"
+        "print(env.spec.max_episode_steps, obs['image'].shape, obs['bearing'].shape)\n"
+        "print(image.reset(seed=0)[0].dtype)\n"
     )
-    assert _fresh_python(code).split() == ["100", "(2,", "30,", "40)", "uint8"]
+    assert _fresh_python(code).split() == ["100", "(2,", "30,", "40)", "(2,)", "uint8"]
 
 
 def test_import_bt_nav_does_not_load_gymnasium() -> None:
@@ -54,8 +59,8 @@ def test_time_limit_comes_from_the_spec() -> None:
 
 
 def test_mask_image_observations_are_the_mask_stack_as_uint8_channels_last() -> None:
-    masks = SidewalkFollowEnv(max_steps=5)
-    images = SidewalkFollowEnv(max_steps=5, observation="mask_image")
+    masks = SidewalkFollowEnv(max_steps=5, include_bearing=False)
+    images = SidewalkFollowEnv(max_steps=5, observation="mask_image", include_bearing=False)
     mask, _ = masks.reset(seed=3)
     image, _ = images.reset(seed=3)
     assert image.shape == (30, 40, 2) and image.dtype == np.uint8
@@ -64,7 +69,6 @@ def test_mask_image_observations_are_the_mask_stack_as_uint8_channels_last() -> 
 
 
 def test_sb3_cnn_policy_trains_on_the_image_env_out_of_the_box() -> None:
-    sb3 = pytest.importorskip("stable_baselines3", reason="the sb3 extra is not installed")
     env = gymnasium.make(SIDEWALK_FOLLOW_IMAGE, max_episode_steps=20)
     model = sb3.DQN("CnnPolicy", env, buffer_size=500, learning_starts=50, seed=0, device="cpu")
     model.learn(total_timesteps=200)
@@ -75,10 +79,10 @@ def test_sb3_cnn_policy_trains_on_the_image_env_out_of_the_box() -> None:
 def _rollout(seed: int, actions: list[int]) -> tuple[list[np.ndarray], list[float]]:
     env = SidewalkFollowEnv(max_steps=len(actions))
     obs, _ = env.reset(seed=seed)
-    observations, rewards = [obs], []
+    observations, rewards = [np.concatenate([obs["image"].ravel(), obs["bearing"]])], []
     for action in actions:
         obs, reward, terminated, truncated, _ = env.step(np.int64(action))
-        observations.append(obs)
+        observations.append(np.concatenate([obs["image"].ravel(), obs["bearing"]]))
         rewards.append(reward)
         if terminated or truncated:
             break
@@ -142,9 +146,10 @@ def test_training_refuses_an_env_of_another_shape() -> None:
 
 
 def test_stable_baselines3_dqn_learns_on_the_env_unchanged() -> None:
-    sb3 = pytest.importorskip("stable_baselines3")
-    env = SidewalkFollowEnv(max_steps=8)
-    model = sb3.DQN("MlpPolicy", env, learning_starts=8, batch_size=4, buffer_size=64, seed=0, device="cpu")
+    env = SidewalkFollowEnv(max_steps=8)  # masks and bearing: a Dict, SB3's MultiInputPolicy
+    model = sb3.DQN(
+        "MultiInputPolicy", env, learning_starts=8, batch_size=4, buffer_size=64, seed=0, device="cpu"
+    )
     model.learn(total_timesteps=24)
     action, _ = model.predict(env.reset(seed=0)[0], deterministic=True)
     assert env.action_space.contains(np.int64(action))

@@ -11,7 +11,9 @@ import torch
 from bt_nav.policies.dqn import DQNAgent, DQNConfig
 from bt_nav.sim.world import load_world
 from bt_nav.training import runs as train
-from bt_nav.training.sidewalk_env import SidewalkFollowEnv, drive_course, longest_sidewalk
+from bt_nav.training.course import drive_course
+from bt_nav.training.paths import longest_sidewalk
+from bt_nav.training.sidewalk_env import SidewalkFollowEnv
 
 torch.set_num_threads(1)
 

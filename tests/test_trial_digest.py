@@ -18,11 +18,13 @@ TREES = Path(__file__).resolve().parents[1] / "trees"
 SHORT_PROTOCOL = Overrides(time_limit_s=300.0)
 """One repetition of every condition (17 trials, road following included), 300 clock seconds each:
 long enough for arrivals, a skip and a shortcut over passed waypoints."""
-PINNED_SHA256 = "70ca75980587fb8f251c783efae7365b20e8b8551f7a047dbfb4b2ee2d7687cb"
+PINNED_SHA256 = "ad1b2de6c7c2172282b22a4bfe04e7b9adc65275ed0bfaa92d4d8a98dea1303b"
 """Re-pinned with the simulator's difficulty model (issue 14: per-surface speed, GPS zones derived from
 the park geometry, the calibrated speed scale) and the new camera and segmenter (issue 19: the road-
 following trial sees other frames), which change trials by design. Before them, the speed work was
-checked against this test: it kept trials bit for bit."""
+checked against this test: it kept trials bit for bit. Re-pinned again for issue 19.2: the road-
+following trial drives the re-trained `dqn.pt` (it sees the bearing to the waypoint, learned with route
+progress) and breaks ties with the turn table of the `fast` pulse it drives at."""
 
 
 def test_short_protocol_writes_the_pinned_trials_csv(tmp_path: Path) -> None:

@@ -3,7 +3,8 @@
 Both drive to the current target (SUCCESS on arrival, a stop while the sensors are stale) and read the
 subtree's shared `RoadState`. FollowRoad segments the latest frame, stacks the downsampled mask and,
 among the actions whose Q-value is within `margin` of the best, takes the one whose expected turn best
-matches the bearing to the waypoint (`choose_toward`), holding it for `hold_s`. When the road leaves
+matches the bearing to the waypoint (`choose_toward`), holding it for `hold_s`. A DQN that sees the
+bearing gets the turn to the waypoint beside the masks. When the road leaves
 the view while the policy drives on it, the search turns toward the side where it was last seen for up
 to `search_s` before handing over: a robot that drifted off a path edge gets back on it instead of
 crossing the grass.
@@ -13,7 +14,7 @@ from __future__ import annotations
 
 from py_trees.common import Status
 
-from bt_nav.behaviours.navigation import approach_target
+from bt_nav.behaviours.navigation import Approach, approach_target
 from bt_nav.behaviours.road_state import RoadNode, RoadState
 from bt_nav.blackboard import keys
 from bt_nav.blackboard.sensors import CameraFrame
@@ -28,8 +29,8 @@ class _RoadAction(RoadNode):
         self.writes(keys.MOTOR)
         self.emits()
 
-    def approach(self) -> Status | float:
-        """A status to return now (arrival, or a stop for stale sensors), or the signed turn to the target."""
+    def approach(self) -> Status | Approach:
+        """A status to return now (arrival, or a stop for stale sensors), or where the target lies."""
         cfg = self.road.config
         leg = approach_target(
             self, self.road.tracker, cfg.arrival_radius_m, cfg.max_fix_age_s, self.road.pulses
@@ -39,7 +40,7 @@ class _RoadAction(RoadNode):
         self.feedback_message = (
             f"{leg.target.name}: {leg.located.distance_m:.1f} m, turn {leg.turn_deg:+.0f}°"
         )
-        return leg.turn_deg
+        return leg
 
     def frame(self) -> CameraFrame | None:
         """The latest camera frame, if fresh."""
@@ -81,9 +82,9 @@ class SearchRoad(_RoadAction):
         if self.road.search_until_s is None:
             self.feedback_message = "not searching"
             return Status.FAILURE
-        turn = self.approach()
-        if isinstance(turn, Status):
-            return turn
+        leg = self.approach()
+        if isinstance(leg, Status):
+            return leg
         frame = self.frame()
         if frame is not None and self._road_found(frame):
             self.feedback_message = "road found"
@@ -111,12 +112,15 @@ class FollowRoad(_RoadAction):
     RUNNING while driving, holding each action for `hold_s` (or while starting a search for a road it
     just lost). FAILURE when less than `min_road_fraction` of the segmented mask is road and no search
     follows, and during a hand-over. With `learn`, each decision publishes a `RoadTransition` for the
-    `OnlineLearner` (bt_nav/learner.py) and explores through `DQNAgent.act`.
+    `OnlineLearner` (bt_nav/learner.py), with the route progress since the last decision (how much
+    closer the fixes put the robot to the same target), and explores through `DQNAgent.act`.
     """
 
     def __init__(self, road: RoadState, name: str = "FollowRoad") -> None:
         super().__init__(road, name)
         self.writes(keys.ROAD_TRANSITION)
+        self._last_leg: Approach | None = None
+        """Where the target lay at the decision that made `road.last_obs` (set together with it)."""
 
     def update(self) -> Status:
         """Arrive, wait for sensors, or drive with the held action."""
@@ -125,11 +129,11 @@ class FollowRoad(_RoadAction):
         if frame is None or self.now() < road.no_road_until_s:
             self.feedback_message = "no road in view"
             return Status.FAILURE
-        turn = self.approach()
-        if isinstance(turn, Status):
-            return turn
+        leg = self.approach()
+        if isinstance(leg, Status):
+            return leg
         if road.action is None or self.now() >= road.hold_until_s:
-            action = self._decide(frame, turn)
+            action = self._decide(frame, leg)
             if action is None:
                 return self._lost_road()
             road.action, road.hold_until_s = action, self.now() + road.config.hold_s
@@ -146,25 +150,32 @@ class FollowRoad(_RoadAction):
         self.emit("road_search", side=road.side_name())
         return self.search()
 
-    def _decide(self, frame: CameraFrame, turn_deg: float) -> int | None:
+    def _decide(self, frame: CameraFrame, leg: Approach) -> int | None:
         """Segment, stack, publish the last transition if learning, then choose the next action.
 
         Returns:
             The action, or None when too little of the mask is road for the policy to drive.
         """
         from bt_nav.learner import RoadTransition
-        from bt_nav.policies.dqn import choose_toward
+        from bt_nav.policies.dqn import bearing_features, choose_toward
+        from bt_nav.policies.road import progress_m
 
         road, cfg = self.road, self.road.config
         agent, _, stack = road.parts()
-        obs = stack.push(road.segment(frame))
-        if cfg.learn and road.last_obs is not None and road.action is not None:
-            transition = RoadTransition(road.last_obs, road.action, obs, self.now(), self.name)
+        masks = stack.push(road.segment(frame))
+        obs = {"image": masks, "bearing": bearing_features(leg.turn_deg)} if agent.config.bearing else masks
+        last = self._last_leg
+        if cfg.learn and road.last_obs is not None and road.action is not None and last is not None:
+            progress = progress_m(last.located.distance_m, leg.located.distance_m)
+            transition = RoadTransition(
+                road.last_obs, road.action, obs, masks[-1], progress if last.target == leg.target else 0.0,
+                self.now(), self.name,
+            )  # fmt: skip
             self.board.set(keys.ROAD_TRANSITION, transition)  # the OnlineLearner trains after the tick
-        if road_fraction(obs[-1]) < cfg.min_road_fraction:
+        if road_fraction(masks[-1]) < cfg.min_road_fraction:
             road.last_obs = None
             return None
-        road.last_obs = obs
-        road.road_side = road_side(obs[-1])
-        margin = cfg.margin
+        road.last_obs, self._last_leg = obs, leg
+        road.road_side = road_side(masks[-1])
+        margin, turn_deg = cfg.margin, leg.turn_deg
         return agent.act(obs, cfg.learn, lambda q: choose_toward(q, turn_deg, margin, agent.config))

@@ -17,18 +17,20 @@ Drive (selector, reactive)
 └── GoToWaypoint              the direct GPS-bearing shortcut
 ```
 Reaching a waypoint returns the mission to route mode, and road following takes over again. Online
-learning (`learn`) runs in `bt_nav.learner.OnlineLearner`, a control-loop observer, after each step.
+learning (`learn`) runs in `bt_nav.learner.OnlineLearner`, a control-loop observer, after each step;
+with `learned_model` the weights are resumed from that file when it exists and written to it when the
+run ends, so trial after trial goes on learning (`bt-nav train online`, trees/aldrich_learning.yaml).
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import py_trees
 from py_trees.common import Status
-from pydantic import Field, field_validator
+from pydantic import Field, field_validator, model_validator
 
 from bt_nav.behaviours.base import take_add_observer
 from bt_nav.behaviours.config import (
@@ -43,7 +45,12 @@ from bt_nav.behaviours.config import (
     package_path,
 )
 from bt_nav.behaviours.road_state import RoadState
+from bt_nav.errors import ConfigError
 from bt_nav.policies.checkpoint import checkpoint_problem
+from bt_nav.randomness import RandomStreams
+
+if TYPE_CHECKING:
+    from bt_nav.policies.dqn import DQNAgent
 
 Behaviour = py_trees.behaviour.Behaviour
 
@@ -78,7 +85,19 @@ class FollowSidewalkConfig(BehaviourConfig):
     passed_for_s: NonNegativeSeconds = Field(
         1.0, description="Seconds the target must stay that far off before the leg goes direct."
     )
-    learn: bool = Field(False, description="Learn online from the segmented mask under the robot.")
+    learn: bool = Field(
+        False, description="Learn online with the training env's reward: road under the robot, GPS progress."
+    )
+    learned_model: str | None = Field(
+        None,
+        description="With learn: DQN checkpoint resumed at setup when it exists and written when the run "
+        "ends (absolute, or relative to the working directory; null: the weights are not kept).",
+    )
+    from_scratch: bool = Field(
+        False,
+        description="With learn: start from an untrained DQN (at the fast pulse's turn table) when there is "
+        "no learned_model file yet, instead of from dqn_model.",
+    )
     throttle: Throttle = Field(
         "fast", description="Named throttle pulse to drive at (fast: as go_to_waypoint and the lab's app)."
     )
@@ -90,6 +109,13 @@ class FollowSidewalkConfig(BehaviourConfig):
         description="Segmenter checkpoint: absolute, or relative to the bt_nav package "
         "(null: models/segmenter.pt).",
     )
+
+    @model_validator(mode="after")
+    def _learning_options_need_learn(self) -> FollowSidewalkConfig:
+        for name in ("learned_model", "from_scratch"):
+            if getattr(self, name) and not self.learn:
+                raise ValueError(f"`{name}` needs `learn: true`")
+        return self
 
     @field_validator("dqn_model", "segmenter_model")
     @classmethod
@@ -103,6 +129,11 @@ class FollowSidewalkConfig(BehaviourConfig):
     def dqn_path(self) -> Path:
         """The DQN checkpoint to load when no agent is given."""
         return package_path(self.dqn_model or "models/dqn.pt")
+
+    @property
+    def learned_path(self) -> Path | None:
+        """Where online learning keeps its weights, or None."""
+        return None if self.learned_model is None else Path(self.learned_model)
 
     @property
     def segmenter_path(self) -> Path:
@@ -136,18 +167,50 @@ class FollowSidewalk(py_trees.composites.Sequence):
         self.feedback_message = "not yet ticked"
 
     def setup(self, **kwargs: Any) -> None:
-        """Load the DQN and segmenter checkpoints where no models were given; register the learner.
+        """Load the models where none were given (resuming online learning); register the learner.
 
         Raises:
-            ConfigError: A checkpoint is missing, corrupted or does not match its network, or `learn`
-                is set and the tree's setup gives no `add_observer`.
+            ConfigError: A checkpoint is missing, corrupted or does not match its network (a
+                `learned_model` that exists but does not load is refused, never replaced by a fresh
+                network), the DQN's turn table is for another throttle pulse than the one driven, or
+                `learn` is set and the tree's setup gives no `add_observer`.
         """
-        self.road.load()
-        if self.config.learn:
+        cfg, road = self.config, self.road
+        if cfg.learn and road.agent is None:
+            road.agent = self._learning_agent(kwargs.get("streams"))
+        road.load()
+        agent = road.parts()[0]
+        trained_at = agent.config.throttle_us
+        if trained_at is not None and trained_at != road.throttle_us:
+            raise ConfigError(
+                f"{self.name}: the DQN's turn table is for throttle {trained_at} µs, but `throttle: "
+                f"{cfg.throttle}` drives at {road.throttle_us} µs; train it at that pulse "
+                f"(`bt-nav train dqn --throttle-us {road.throttle_us}`)"
+            )
+        if cfg.learn:
             from bt_nav.learner import OnlineLearner
 
-            agent = self.road.parts()[0]
-            take_add_observer(self, kwargs)(OnlineLearner(agent, f"{self.name}/learner"))
+            learner = OnlineLearner(agent, f"{self.name}/learner", save_to=cfg.learned_path)
+            take_add_observer(self, kwargs)(learner)
+
+    def _learning_agent(self, streams: object) -> DQNAgent | None:
+        """The agent online learning starts from (None: `dqn_model`, loaded with the segmenter).
+
+        The `learned_model` file if it exists, else with `from_scratch` a fresh network seeded from
+        the run's random streams.
+        """
+        from bt_nav.policies.dqn import DQNAgent, DQNConfig
+
+        cfg, path = self.config, self.config.learned_path
+        if path is not None and path.exists():
+            try:
+                return DQNAgent.load(path)
+            except ConfigError as error:
+                raise ConfigError(f"{self.name}: learned_model: {error}") from None
+        if not cfg.from_scratch:
+            return None
+        seed = streams.generator(self.name).integers(2**31) if isinstance(streams, RandomStreams) else 0
+        return DQNAgent(DQNConfig(), int(seed))
 
     def initialise(self) -> None:
         """Decide afresh on the first tick: clear the hold, any search and the mask stack."""

@@ -20,7 +20,7 @@ from bt_nav.errors import ConfigError
 
 if TYPE_CHECKING:  # the networks (torch) load in setup(), so validating or drawing a tree does not need them
     from bt_nav.behaviours.follow_sidewalk import FollowSidewalkConfig
-    from bt_nav.policies.dqn import DQNAgent, FloatArray, MaskStack
+    from bt_nav.policies.dqn import DQNAgent, MaskStack, Observation
     from bt_nav.policies.segmentation import Mask, Segmenter
 
 
@@ -57,7 +57,7 @@ class RoadState:
         self.leg_ahead: Leg | None = None
         self.leg_passed: Leg | None = None
         self.behind_since_s: float | None = None
-        self.last_obs: FloatArray | None = None
+        self.last_obs: Observation | None = None
         self._stack: MaskStack | None = None
         self._segmented: tuple[float, Mask] | None = None
 

@@ -1,6 +1,6 @@
-"""`bt-nav train segmenter` and `bt-nav train dqn`: train the road-following models on simulator renders.
+"""`bt-nav train segmenter | dqn | course | online`: train and score the road-following models.
 
-The commands gather options, draw a progress bar and call `bt_nav.training.runs`, which they import
+The commands gather options, draw a progress bar and call `bt_nav.training`, which they import
 when they run, so that the rest of the CLI starts without torch.
 """
 
@@ -137,6 +137,49 @@ def course_command(
     agent = DQNAgent.load(model)
     summary = evaluate_course(agent, world, course_m, margin, range(seeds), segmenter, throttle_us)
     typer.echo(f"{model} on {world} ({course_m:.0f} m, margin {margin:g}): {summary.text()}")
+
+
+@train_app.command("online")
+def online_command(
+    out: Annotated[Path, typer.Option(help="Folder for dqn.pt, online.csv and online.png.")],
+    trials: Annotated[int, typer.Option(min=1, help="Trials of the mission, on seeds from --seed.")] = 100,
+    mission: Annotated[Path, typer.Option(help="The learning mission.")] = Path(
+        "trees/aldrich_learning.yaml"
+    ),
+    trial_s: Annotated[float, typer.Option(min=1.0, help="Clock seconds per trial.")] = 60.0,
+    seed: Annotated[int, typer.Option(help="Seed of the first trial and of the fresh DQN.")] = 0,
+    epsilon_decay_steps: Annotated[
+        int, typer.Option(min=1, help="Actions over which exploration decays (DQNConfig's).")
+    ] = 4000,
+    window: Annotated[int, typer.Option(min=1, help="Trials in the curve's rolling mean.")] = 10,
+) -> None:
+    """Learn road following online from an untrained DQN, trial after trial; draw the learning curve."""
+    import torch
+
+    from bt_nav.policies.dqn import DQNConfig
+    from bt_nav.training.learning_curve import plot_learning_curve
+    from bt_nav.training.online import OnlineTrial, run_online_learning, write_csv
+
+    torch.set_num_threads(1)
+    config = DQNConfig(epsilon_decay_steps=epsilon_decay_steps)
+    with _progress() as progress:
+        task = progress.add_task("online", total=trials, info="")
+
+        def trial(r: OnlineTrial) -> None:
+            info = f"on paving {100 * r.on_road_share:3.0f} %  progress {r.route_progress_m:5.1f} m"
+            progress.update(task, completed=r.trial, info=f"{info}  eps {r.epsilon:.2f}")
+
+        history = run_online_learning(mission, trials, out, seed, trial_s, config, on_trial=trial)
+    csv = write_csv(out / "online.csv", history)
+    figure = plot_learning_curve(history, out / "online.png", window)
+    last = history[-window:]
+    share = sum(r.on_road_share for r in last) / len(last)
+    gained = sum(r.route_progress_m for r in last) / len(last)
+    typer.echo(
+        f"{trials} trials of {trial_s:.0f} s, {history[-1].actions} actions; last {len(last)} trials: "
+        f"on paving {100 * share:.1f} %, route progress {gained:.1f} m; "
+        f"wrote {csv}, {figure}, {out / 'dqn.pt'}"
+    )
 
 
 def register(app: typer.Typer) -> None:

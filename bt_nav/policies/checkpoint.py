@@ -10,7 +10,7 @@ file's shape without importing torch (mission validation); `validate_checkpoint`
 from __future__ import annotations
 
 import zipfile
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TypeVar
 
@@ -24,7 +24,13 @@ if TYPE_CHECKING:
 ConfigT = TypeVar("ConfigT", bound=BaseModel)
 
 
-def save_checkpoint(path: Path, kind: str, config: BaseModel, module: torch.nn.Module) -> None:
+def save_checkpoint(
+    path: Path,
+    kind: str,
+    config: BaseModel,
+    module: torch.nn.Module,
+    extra: Mapping[str, torch.Tensor] | None = None,
+) -> None:
     """Write a module's weights and the config that built it.
 
     Args:
@@ -32,11 +38,13 @@ def save_checkpoint(path: Path, kind: str, config: BaseModel, module: torch.nn.M
         kind: What the file holds (``dqn``, ``segmenter``); checked on load.
         config: The pydantic config the module was built from.
         module: The network whose ``state_dict`` is saved.
+        extra: Further tensors saved beside the weights (the loader pops them before loading).
     """
     import torch
 
     path.parent.mkdir(parents=True, exist_ok=True)
-    payload = {"kind": kind, "config": config.model_dump(mode="json"), "state_dict": module.state_dict()}
+    state_dict = {**module.state_dict(), **(extra or {})}
+    payload = {"kind": kind, "config": config.model_dump(mode="json"), "state_dict": state_dict}
     torch.save(payload, path)
 
 

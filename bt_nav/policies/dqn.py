@@ -1,8 +1,9 @@
 """Double DQN over a stack of downsampled road masks (DESIGN.md §8).
 
-The agent sees the last few road masks (1 = road), shrunk to 40 x 30 by area averaging, and picks
-one of a configurable set of steering pulses, by default the paper's five: sharp left, slight left,
-straight, slight right, sharp right (1400/1425/1500/1575/1600 µs). It learns from a preallocated
+The agent sees the last few road masks (1 = road), shrunk to 40 x 30 by area averaging, and (with
+`bearing`) the turn to its target as (sin, cos), and picks one of a configurable set of steering
+pulses, by default the paper's five: sharp left, slight left, straight, slight right, sharp right
+(1400/1425/1500/1575/1600 µs). It learns from a preallocated
 replay buffer with a target network, double-DQN targets and the Huber loss, exploring with a
 linearly decaying epsilon. `choose_toward` is how `FollowSidewalk` keeps heading for its waypoint:
 among actions whose Q-value is within a margin of the best, take the one whose expected heading
@@ -11,8 +12,9 @@ change brings the robot closest to the waypoint bearing.
 
 from __future__ import annotations
 
+import math
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 
 import cv2
@@ -27,7 +29,14 @@ from bt_nav.errors import ConfigError
 from bt_nav.policies.checkpoint import load_checkpoint, load_weights, save_checkpoint
 
 FloatArray = npt.NDArray[np.float32]
+Observation = FloatArray | Mapping[str, FloatArray]
+"""The mask stack alone, or ``{"image": mask stack, "bearing": (sin, cos) of the turn to the target}``."""
 CHECKPOINT_KIND = "dqn"
+_ACTIONS_KEY = "agent.actions_taken"
+"""State-dict entry of a checkpoint that records the agent's actions (its exploration schedule)."""
+FAST_TURNS_DEG = (-36.9, -27.7, 0.0, 27.7, 36.9)
+"""The five actions' turns over a 1 s hold at the `fast` pulse, as `bt_nav.training.turn_table`
+derives them from the shipped robot model (a test keeps the two equal)."""
 
 
 class DQNConfig(BaseModel):
@@ -41,10 +50,14 @@ class DQNConfig(BaseModel):
         description="Steering pulse of each action, µs (default: the paper's five, left to right).",
     )
     action_turn_deg: tuple[float, ...] = Field(
-        (-80.0, -60.0, 0.0, 60.0, 80.0),
-        description="Expected heading change of each action over one hold on paving, degrees "
-        "(clockwise positive); used only to break near-ties toward the waypoint bearing.",
+        FAST_TURNS_DEG,
+        description="Expected heading change of each action over one hold on paving at `throttle_us`, "
+        "degrees (clockwise positive), from the robot model; breaks near-ties toward the waypoint.",
     )
+    throttle_us: int | None = Field(
+        1700, ge=1000, le=2000, description="Throttle pulse the turn table is for, µs (None: any)."
+    )
+    bearing: bool = Field(True, description="The network also sees the turn to the target (sin, cos).")
     stack: int = Field(2, ge=1, le=8, description="Masks stacked into one observation.")
     mask_width: int = Field(40, ge=8, description="Width of the downsampled mask, pixels.")
     mask_height: int = Field(30, ge=8, description="Height of the downsampled mask, pixels.")
@@ -77,8 +90,33 @@ class DQNConfig(BaseModel):
 
     @property
     def observation_shape(self) -> tuple[int, int, int]:
-        """Shape of one observation: (stack, height, width)."""
+        """Shape of one mask stack: (stack, height, width)."""
         return (self.stack, self.mask_height, self.mask_width)
+
+    @property
+    def bearing_size(self) -> int:
+        """Inputs of the bearing: 2 (sin, cos) with `bearing`, else 0."""
+        return 2 if self.bearing else 0
+
+
+def bearing_features(turn_deg: float) -> FloatArray:
+    """The turn to the target as the network sees it: (sin, cos), right positive."""
+    turn = math.radians(turn_deg)
+    return np.array([math.sin(turn), math.cos(turn)], dtype=np.float32)
+
+
+def split_observation(obs: Observation, config: DQNConfig) -> tuple[FloatArray, FloatArray]:
+    """The mask stack and the bearing inputs (empty without `bearing`) of one observation.
+
+    Raises:
+        ConfigError: The observation lacks the bearing the network needs.
+    """
+    if not isinstance(obs, Mapping):
+        if config.bearing:
+            raise ConfigError("this DQN sees the bearing to the target: pass {'image': ..., 'bearing': ...}")
+        return np.asarray(obs, dtype=np.float32), np.zeros(0, dtype=np.float32)
+    bearing = np.asarray(obs["bearing"], dtype=np.float32) if config.bearing else np.zeros(0, np.float32)
+    return np.asarray(obs["image"], dtype=np.float32), bearing
 
 
 def downsample_mask(mask: npt.NDArray[np.bool_] | FloatArray, width: int, height: int) -> FloatArray:
@@ -135,12 +173,14 @@ class QNetwork(nn.Module):
         with torch.no_grad():
             n_flat = self.features(torch.zeros(1, *config.observation_shape)).shape[1]
         self.head = nn.Sequential(
-            nn.Linear(n_flat, config.hidden), nn.ReLU(), nn.Linear(config.hidden, config.n_actions)
+            nn.Linear(n_flat + config.bearing_size, config.hidden),
+            nn.ReLU(),
+            nn.Linear(config.hidden, config.n_actions),
         )
 
-    def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        """Q-values, shape (N, n_actions)."""
-        result: torch.Tensor = self.head(self.features(obs))
+    def forward(self, image: torch.Tensor, bearing: torch.Tensor) -> torch.Tensor:
+        """Q-values, shape (N, n_actions), of mask stacks (N, stack, H, W) and bearings (N, 0 or 2)."""
+        result: torch.Tensor = self.head(torch.cat([self.features(image), bearing], dim=1))
         return result
 
 
@@ -149,15 +189,18 @@ class ReplayBuffer:
 
     Args:
         capacity: Transitions kept; the oldest are overwritten.
-        obs_shape: Shape of one observation.
+        config: The observation's shape and whether it has a bearing.
         rng: Generator for sampling batches.
     """
 
-    def __init__(self, capacity: int, obs_shape: tuple[int, ...], rng: np.random.Generator) -> None:
+    def __init__(self, capacity: int, config: DQNConfig, rng: np.random.Generator) -> None:
         self.capacity = capacity
+        self.config = config
         self.rng = rng
-        self.obs = np.zeros((capacity, *obs_shape), dtype=np.uint8)
-        self.next_obs = np.zeros((capacity, *obs_shape), dtype=np.uint8)
+        self.obs = np.zeros((capacity, *config.observation_shape), dtype=np.uint8)
+        self.next_obs = np.zeros((capacity, *config.observation_shape), dtype=np.uint8)
+        self.bearing = np.zeros((capacity, config.bearing_size), dtype=np.float32)
+        self.next_bearing = np.zeros((capacity, config.bearing_size), dtype=np.float32)
         self.actions = np.zeros(capacity, dtype=np.int64)
         self.rewards = np.zeros(capacity, dtype=np.float32)
         self.terminated = np.zeros(capacity, dtype=np.float32)
@@ -168,25 +211,30 @@ class ReplayBuffer:
         return self.size
 
     def add(
-        self, obs: FloatArray, action: int, reward: float, next_obs: FloatArray, terminated: bool
+        self, obs: Observation, action: int, reward: float, next_obs: Observation, terminated: bool
     ) -> None:
-        """Store one transition (observations in [0, 1])."""
+        """Store one transition (mask stacks in [0, 1])."""
         i = self._next
-        self.obs[i] = np.rint(obs * 255.0)
-        self.next_obs[i] = np.rint(next_obs * 255.0)
+        (image, self.bearing[i]), (next_image, self.next_bearing[i]) = (
+            split_observation(o, self.config) for o in (obs, next_obs)
+        )
+        self.obs[i] = np.rint(image * 255.0)
+        self.next_obs[i] = np.rint(next_image * 255.0)
         self.actions[i], self.rewards[i], self.terminated[i] = action, reward, float(terminated)
         self._next = (i + 1) % self.capacity
         self.size = min(self.size + 1, self.capacity)
 
     def sample(self, batch_size: int) -> tuple[torch.Tensor, ...]:
-        """A uniform batch: obs, actions, rewards, next_obs, terminated (as float tensors in [0, 1])."""
+        """A uniform batch: obs, bearing, actions, rewards, next_obs, next_bearing, terminated (tensors)."""
         idx = self.rng.integers(0, self.size, size=batch_size)
         scale = np.float32(1.0 / 255.0)
         return (
             torch.from_numpy(self.obs[idx].astype(np.float32) * scale),
+            torch.from_numpy(self.bearing[idx]),
             torch.from_numpy(self.actions[idx]),
             torch.from_numpy(self.rewards[idx]),
             torch.from_numpy(self.next_obs[idx].astype(np.float32) * scale),
+            torch.from_numpy(self.next_bearing[idx]),
             torch.from_numpy(self.terminated[idx]),
         )
 
@@ -234,7 +282,7 @@ class DQNAgent:
         self.target.load_state_dict(self.q.state_dict())
         self.target.requires_grad_(False)
         self.optimiser = torch.optim.Adam(self.q.parameters(), lr=self.config.learning_rate)
-        self.buffer = ReplayBuffer(self.config.buffer_size, self.config.observation_shape, self.rng)
+        self.buffer = ReplayBuffer(self.config.buffer_size, self.config, self.rng)
         self.steps = 0
         self.updates = 0
 
@@ -243,14 +291,17 @@ class DQNAgent:
         """The current exploration rate."""
         return linear_epsilon(self.steps, self.config)
 
-    def q_values(self, obs: FloatArray) -> FloatArray:
+    def q_values(self, obs: Observation) -> FloatArray:
         """Q-values of one observation, shape (n_actions,)."""
+        image, bearing = split_observation(obs, self.config)
         with torch.inference_mode():
-            values = self.q(torch.from_numpy(np.ascontiguousarray(obs, dtype=np.float32))[None])
+            values = self.q(
+                torch.from_numpy(np.ascontiguousarray(image))[None], torch.from_numpy(bearing)[None]
+            )
         return np.asarray(values[0].numpy(), dtype=np.float32)
 
     def act(
-        self, obs: FloatArray, explore: bool = True, choose: Callable[[FloatArray], int] | None = None
+        self, obs: Observation, explore: bool = True, choose: Callable[[FloatArray], int] | None = None
     ) -> int:
         """Epsilon-greedy action (greedy when `explore` is False); counts an action when exploring.
 
@@ -267,7 +318,7 @@ class DQNAgent:
         return int(np.argmax(q_values)) if choose is None else choose(q_values)
 
     def observe(
-        self, obs: FloatArray, action: int, reward: float, next_obs: FloatArray, terminated: bool
+        self, obs: Observation, action: int, reward: float, next_obs: Observation, terminated: bool
     ) -> float | None:
         """Store a transition and take one gradient step once enough are stored; returns the loss."""
         self.buffer.add(obs, action, reward, next_obs, terminated)
@@ -278,12 +329,13 @@ class DQNAgent:
     def update(self) -> float:
         """One gradient step on a replayed batch with double-DQN targets and the Huber loss."""
         cfg = self.config
-        obs, actions, rewards, next_obs, terminated = self.buffer.sample(cfg.batch_size)
+        batch = self.buffer.sample(cfg.batch_size)
+        obs, bearing, actions, rewards, next_obs, next_bearing, terminated = batch
         with torch.no_grad():
-            next_actions = self.q(next_obs).argmax(dim=1, keepdim=True)
-            next_q = self.target(next_obs).gather(1, next_actions).squeeze(1)
+            next_actions = self.q(next_obs, next_bearing).argmax(dim=1, keepdim=True)
+            next_q = self.target(next_obs, next_bearing).gather(1, next_actions).squeeze(1)
             target = rewards + cfg.gamma * (1.0 - terminated) * next_q
-        q = self.q(obs).gather(1, actions[:, None]).squeeze(1)
+        q = self.q(obs, bearing).gather(1, actions[:, None]).squeeze(1)
         loss = functional.huber_loss(q, target, delta=cfg.huber_delta)
         self.optimiser.zero_grad(set_to_none=True)
         torch.autograd.backward(loss)
@@ -295,24 +347,27 @@ class DQNAgent:
         return float(loss.item())
 
     def save(self, path: Path) -> None:
-        """Write the online network and the config as a checkpoint."""
-        save_checkpoint(path, CHECKPOINT_KIND, self.config, self.q)
+        """Write the online network, the config and the actions taken (the exploration schedule)."""
+        actions = {_ACTIONS_KEY: torch.tensor(self.steps, dtype=torch.int64)}
+        save_checkpoint(path, CHECKPOINT_KIND, self.config, self.q, actions)
 
     @classmethod
     def load(cls, path: Path, seed: int = 0) -> DQNAgent:
         """An agent whose online and target networks hold a checkpoint's weights.
 
-        The agent counts as trained: its action count starts past the exploration schedule, so
-        online learning from a checkpoint explores at ``epsilon_end``, not from scratch.
+        Its action count is the checkpoint's, so online learning resumed from a checkpoint goes on
+        with the exploration schedule where it stopped (a checkpoint that records none counts as
+        trained: it explores at ``epsilon_end``). The replay buffer starts empty.
 
         Raises:
             ConfigError: The file is missing, corrupted, not a DQN checkpoint, or does not match.
         """
         config, state_dict = load_checkpoint(path, CHECKPOINT_KIND, DQNConfig)
+        actions = state_dict.pop(_ACTIONS_KEY, None)
         agent = cls(config, seed)
         load_weights(path, agent.q, state_dict)
         agent.target.load_state_dict(agent.q.state_dict())
-        agent.steps = config.epsilon_decay_steps
+        agent.steps = config.epsilon_decay_steps if actions is None else int(actions)
         return agent
 
 

@@ -1,4 +1,4 @@
-"""The episode loop that trains a `DQNAgent` in a Gymnasium env whose observations are mask stacks."""
+"""The episode loop that trains a `DQNAgent` in a Gymnasium env of mask stacks (and bearings)."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ import gymnasium as gym
 import numpy as np
 
 from bt_nav.errors import ConfigError
-from bt_nav.policies.dqn import DQNAgent
+from bt_nav.policies.dqn import DQNAgent, DQNConfig
 
 
 @dataclass(frozen=True, slots=True)
@@ -33,6 +33,24 @@ class EpisodeStats:
     td_loss: float
 
 
+def check_observations(config: DQNConfig, space: gym.spaces.Space[Any]) -> None:
+    """Refuse an observation space the network cannot take: the mask stack's shape, and the bearing.
+
+    Raises:
+        ConfigError: The image's shape differs, or the bearing is missing or unexpected.
+    """
+    has_bearing = isinstance(space, gym.spaces.Dict)
+    image = space["image"] if isinstance(space, gym.spaces.Dict) else space
+    shape = getattr(image, "shape", None)
+    if shape != config.observation_shape:
+        raise ConfigError(f"Expected observations of shape {config.observation_shape}, actually: {shape}")
+    if has_bearing != config.bearing:
+        raise ConfigError(
+            f"Expected observations {'with' if config.bearing else 'without'} the bearing to the target "
+            f"(DQNConfig.bearing {config.bearing}; the env's `include_bearing` must match)"
+        )
+
+
 def train_in_env(
     agent: DQNAgent,
     env: gym.Env[Any, Any],
@@ -44,7 +62,7 @@ def train_in_env(
 
     Args:
         agent: The agent to train (its config must match the env's observation shape).
-        env: A Gymnasium env with a ``Box`` observation of shape ``agent.config.observation_shape``.
+        env: A Gymnasium env whose observations the agent's network takes (`check_observations`).
         episodes: Episodes to run.
         seed: Seed of the first reset (later resets continue the env's generator).
         on_episode: Called after each episode with its statistics.
@@ -55,11 +73,7 @@ def train_in_env(
     Raises:
         ConfigError: The env's observations do not match the agent's network.
     """
-    shape = getattr(env.observation_space, "shape", None)
-    if shape != agent.config.observation_shape:
-        raise ConfigError(
-            f"Expected observations of shape {agent.config.observation_shape}, actually: {shape}"
-        )
+    check_observations(agent.config, env.observation_space)
     history: list[EpisodeStats] = []
     for episode in range(episodes):
         obs, _ = env.reset(seed=seed if episode == 0 else None)

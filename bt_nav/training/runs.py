@@ -12,8 +12,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from bt_nav.blackboard.command import PulseMap
 from bt_nav.clock import WallClock
 from bt_nav.experiments.stats import Estimate, mean_ci, ratio_ci
@@ -21,16 +19,13 @@ from bt_nav.policies.dqn import DQNAgent, DQNConfig, choose_toward
 from bt_nav.policies.segmentation import ColourThresholdSegmenter, evaluate, load_segmenter
 from bt_nav.randomness import seed_everything
 from bt_nav.sim.world import load_world
+from bt_nav.training.course import CourseResult, drive_course
 from bt_nav.training.dqn_training import EpisodeStats, train_in_env
+from bt_nav.training.paths import longest_sidewalk
 from bt_nav.training.render_data import render_dataset
 from bt_nav.training.segmenter_training import SegmenterStep, train_segmenter, tune_threshold
-from bt_nav.training.sidewalk_env import (
-    CourseResult,
-    Observation,
-    SidewalkFollowEnv,
-    drive_course,
-    longest_sidewalk,
-)
+from bt_nav.training.sidewalk_env import Observation, SidewalkFollowEnv
+from bt_nav.training.turn_table import action_turns_deg
 
 FAST_THROTTLE_US = PulseMap().throttle_fast_us
 """The `fast` pulse, which go_to_waypoint and follow_sidewalk drive at: train and test the policy there."""
@@ -155,10 +150,10 @@ def train_dqn_run(
     after each training episode; the course is driven from `course_seeds` seeds.
     """
     seed_everything(seed)
-    agent = DQNAgent(DQNConfig(), seed)
     env = SidewalkFollowEnv(
         world, max_steps=max_steps, throttle_us=throttle_us, terminate_off_sidewalk=end_off_sidewalk
     )
+    agent = DQNAgent(dqn_config_for(env), seed)
     wall = WallClock()
     train_in_env(agent, env, episodes, seed, on_episode)
     train_s = wall.now()
@@ -166,6 +161,18 @@ def train_dqn_run(
     seeds = range(seed, seed + course_seeds)
     course = evaluate_course(agent, test_world, course_m, margin, seeds, segmenter, throttle_us)
     return DQNReport(episodes, agent.steps, train_s, course)
+
+
+def dqn_config_for(env: SidewalkFollowEnv, **settings: Any) -> DQNConfig:
+    """The DQN config for an env: its actions, and their turns derived from the robot model at its pulse."""
+    turns = action_turns_deg(env.steering_us, env.throttle_us, env.hold_s, env.world)
+    return DQNConfig(
+        steering_us=env.steering_us,
+        action_turn_deg=turns,
+        throttle_us=env.throttle_us,
+        bearing=env.include_bearing,
+        **settings,
+    )
 
 
 def summarise_courses(results: Sequence[CourseResult], course_m: float) -> CourseSummary:
@@ -210,11 +217,12 @@ def evaluate_course(
         max_steps=int(20 * course_m),
         terminate_off_sidewalk=False,
         throttle_us=throttle_us,
+        include_bearing=agent.config.bearing,
         segmenter=None if segmenter is None else load_segmenter(segmenter),
     )
 
     def choose(obs: Observation, info: dict[str, Any]) -> int:
-        q = agent.q_values(np.asarray(obs, dtype=np.float32))
+        q = agent.q_values(obs)  # type: ignore[arg-type]
         return choose_toward(q, info["turn_to_target_deg"], margin, agent.config)
 
     return summarise_courses([drive_course(course, choose, seed) for seed in seeds], course_m)
