@@ -12,10 +12,11 @@ import os
 import statistics
 import time
 
+import numpy as np
 import torch
 
 from bt_nav.behaviours.follow_sidewalk import shipped_model
-from bt_nav.policies.dqn import DQNAgent, MaskStack, choose_toward
+from bt_nav.policies.dqn import DQNAgent, MaskStack, Observation, bearing_features, choose_toward
 from bt_nav.policies.segmentation import RoadSegmenter, load_segmenter
 from bt_nav.sim.world import load_world
 from bt_nav.training.render_data import render_dataset
@@ -34,13 +35,18 @@ def main() -> None:
     images, _ = render_dataset(load_world("aldrich"), 32, seed=0)
     cfg = agent.config
     stack = MaskStack(cfg.stack, cfg.mask_width, cfg.mask_height)
-    previous = stack.push(segmenter(images[0]))
+
+    def observe(image: np.ndarray) -> Observation:
+        masks = stack.push(segmenter(image))
+        return {"image": masks, "bearing": bearing_features(10.0)} if cfg.bearing else masks
+
+    previous = observe(images[0])
     for _ in range(cfg.batch_size):
         agent.buffer.add(previous, 2, 1.0, previous, False)
     times_ms = []
     for i in range(args.steps + 10):
         start = time.perf_counter()
-        obs = stack.push(segmenter(images[i % len(images)]))
+        obs = observe(images[i % len(images)])
         action = choose_toward(agent.q_values(obs), 10.0, 1.0, cfg)
         agent.buffer.add(previous, action, 1.0, obs, False)
         agent.update()
