@@ -84,6 +84,9 @@ def dqn_command(
         bool, typer.Option(help="End an episode when the robot leaves the sidewalk (default: keep going).")
     ] = False,
     course_seeds: Annotated[int, typer.Option(min=1, help="Held-out course drives (seeds).")] = 20,
+    bearing: Annotated[
+        bool, typer.Option(help="The network sees the bearing to the waypoint beside the masks.")
+    ] = True,
     threads: Annotated[int, typer.Option(min=1, help="torch CPU threads.")] = 1,
 ) -> None:
     """Train the road-following DQN; print its progress and on-sidewalk share on a held-out course."""
@@ -103,7 +106,7 @@ def dqn_command(
         report = train_dqn_run(
             out, world, test_world, episodes, steps, course_m, margin, seed, segmenter,
             throttle_us=throttle_us, end_off_sidewalk=end_off_sidewalk, on_episode=episode,
-            course_seeds=course_seeds,
+            course_seeds=course_seeds, bearing=bearing,
         )  # fmt: skip
     typer.echo(
         f"{report.episodes} episodes, {report.steps} actions in {report.train_s:.0f} s; wrote {out}\n"

@@ -141,18 +141,21 @@ def train_dqn_run(
     end_off_sidewalk: bool = False,
     on_episode: Callable[[EpisodeStats], object] | None = None,
     course_seeds: int = COURSE_SEEDS,
+    bearing: bool = True,
 ) -> DQNReport:
     """Train a DQN in `SidewalkFollowEnv`, save it, and drive a held-out course (`bt-nav train dqn`).
 
     By default it trains at the throttle the missions drive at (`fast`) and keeps each episode going
     after the robot leaves the sidewalk (the penalty then comes every action), so the policy also
     learns to get back on; `end_off_sidewalk` ends the episode there instead. `on_episode` is called
-    after each training episode; the course is driven from `course_seeds` seeds.
+    after each training episode; the course is driven from `course_seeds` seeds. Without `bearing`
+    the network sees the masks alone.
     """
     seed_everything(seed)
     env = SidewalkFollowEnv(
-        world, max_steps=max_steps, throttle_us=throttle_us, terminate_off_sidewalk=end_off_sidewalk
-    )
+        world, max_steps=max_steps, throttle_us=throttle_us, terminate_off_sidewalk=end_off_sidewalk,
+        include_bearing=bearing,
+    )  # fmt: skip
     agent = DQNAgent(dqn_config_for(env), seed)
     wall = WallClock()
     train_in_env(agent, env, episodes, seed, on_episode)
