@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -136,3 +138,22 @@ def test_an_experiment_killed_midway_resumes_to_the_trials_csv_of_an_uninterrupt
     assert _paper(cut, "--resume").wait(timeout=600) == 0
     assert (cut / "trials.csv").read_bytes() == (whole / "trials.csv").read_bytes()
     assert _stored_lines(cut / OUTCOMES_FILE) == total  # the stored trials were not run again
+
+
+def test_pool_workers_store_each_trial_as_it_ends_not_each_job(tmp_path: Path) -> None:
+    store = tmp_path / OUTCOMES_FILE
+    short, long = Overrides(time_limit_s=5.0), Overrides(time_limit_s=400.0)
+    aldrich = expand([ALDRICH], 2, TREES)
+    # Two jobs (`runner.chunks` deals round-robin): [short, long] and [long, long].
+    limits = (short, long, long, long)
+    specs = [dataclasses.replace(spec, overrides=o) for spec, o in zip(aldrich, limits, strict=True)]
+    assert [len(job) for job in runner.chunks(specs, 2)] == [2, 2]
+    counts: set[int] = set()
+    worker = threading.Thread(target=runner.run_trials, args=(specs,),
+                              kwargs={"workers": 2, "progress": False, "store": store})  # fmt: skip
+    worker.start()
+    while worker.is_alive():
+        counts.add(_stored_lines(store))
+        time.sleep(0.005)
+    assert 1 in counts  # the short trial was on disk while its job's long trial still ran
+    assert _stored_lines(store) == 4

@@ -5,8 +5,8 @@ seed fix every random stream, so results do not depend on which worker ran a tri
 workers there were or on which trials shared its lockstep batch (`bt_nav.experiments.lockstep`), and
 `run_trials` returns them in the order of the specs. Workers get jobs of trials likely to share a
 batch (`chunks`). Given a store (`bt_nav.experiments.store`), each outcome is on disk as soon as its
-job hands it back (one worker: as each trial ends), and a resumed run runs only the trials the store
-does not hold yet.
+trial ends (local workers stream outcomes back one by one; a Ray task hands back its job's at once),
+and a resumed run runs only the trials the store does not hold yet.
 
 Local workers are started with the ``spawn`` context: the parent holds threads (rich's progress
 refresh thread, and any BLAS/torch pools that imports start), and forking a threaded process can
@@ -20,8 +20,9 @@ from __future__ import annotations
 import importlib
 import multiprocessing
 import os
+import queue
 from collections.abc import Iterator, Sequence
-from concurrent.futures import Future, ProcessPoolExecutor, as_completed
+from concurrent.futures import Future, ProcessPoolExecutor
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Literal
@@ -158,16 +159,46 @@ def _run_here(specs: Sequence[TrialSpec], done: Done) -> None:
 
 
 def _run_pool(specs: Sequence[TrialSpec], workers: int, done: Done) -> None:
+    """Jobs on worker processes; each worker streams every outcome back as its trial ends."""
     context = multiprocessing.get_context("spawn")
+    outcomes = context.Queue()
     with one_thread_per_worker():
-        pool = ProcessPoolExecutor(max_workers=workers, mp_context=context)
+        pool = ProcessPoolExecutor(
+            max_workers=workers, mp_context=context, initializer=_stream_outcomes_to, initargs=(outcomes,)
+        )
         try:
-            futures = {pool.submit(run_chunk, job): job for job in chunks(specs, workers)}
-            for future in as_completed(futures):
-                for outcome in _outcomes(future, futures[future]):
-                    done(outcome)
+            futures = {pool.submit(_run_streamed, job): job for job in chunks(specs, workers)}
+            for _ in range(len(specs)):
+                done(_next_outcome(outcomes, futures))
         finally:  # on Ctrl-C, SIGTERM or a failed trial, drop the queued trials instead of running them all
             pool.shutdown(wait=True, cancel_futures=True)
+            outcomes.close()
+
+
+_streamed_outcomes: Any = None
+"""In a pool worker: the queue its outcomes go back on (set by the pool's initializer)."""
+
+
+def _stream_outcomes_to(outcomes: Any) -> None:
+    global _streamed_outcomes
+    _streamed_outcomes = outcomes
+
+
+def _run_streamed(specs: Sequence[TrialSpec]) -> None:
+    """A pool job: run the trials in lockstep and put each outcome on the queue as its trial ends."""
+    run_lockstep(specs, _streamed_outcomes.put)
+
+
+def _next_outcome(outcomes: Any, futures: dict[Future[None], list[TrialSpec]]) -> TrialOutcome:
+    """The next outcome a worker streams back; a job that failed meanwhile raises its error instead."""
+    while True:
+        try:
+            outcome: TrialOutcome = outcomes.get(timeout=0.2)
+            return outcome
+        except queue.Empty:
+            for future, job in futures.items():
+                if future.done() and future.exception() is not None:
+                    _outcomes(future, job)
 
 
 @contextmanager
@@ -189,8 +220,8 @@ def one_thread_per_worker() -> Iterator[None]:
             os.environ["OMP_NUM_THREADS"] = previous
 
 
-def _outcomes(future: Future[list[TrialOutcome]], specs: Sequence[TrialSpec]) -> list[TrialOutcome]:
-    """A job's results; a failure becomes a `BtNavError` naming the trial (or the job's first trial).
+def _outcomes(future: Future[Any], specs: Sequence[TrialSpec]) -> Any:
+    """A job's result; a failure becomes a `BtNavError` naming the trial (or the job's first trial).
 
     Ray wraps a task's exception in one that carries the original as `cause`; that is what is reported.
     """
