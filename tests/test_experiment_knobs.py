@@ -7,7 +7,13 @@ from pathlib import Path
 import pytest
 
 from bt_nav.errors import ConfigError
-from bt_nav.experiments.protocol import ALDRICH_HIGH, ENCINITAS_LOW, Overrides, expand, route_variant
+from bt_nav.experiments.protocol import (
+    ALDRICH_HIGH,
+    ENCINITAS_LOW,
+    Overrides,
+    expand,
+    route_variant,
+)
 from bt_nav.experiments.runner import plan_for, run_trials
 from bt_nav.experiments.sensitivity import Point, plot, write_csv
 from bt_nav.experiments.stats import Estimate
@@ -30,14 +36,17 @@ def test_paper_routes_replace_each_condition_route_with_its_paper_spacing_varian
         route_variant("surveyed")
 
 
-def test_a_speed_scale_override_changes_only_the_speed_scale() -> None:
-    assert robot_for(None) == default_robot()
-    faster = robot_for(2.0)
-    assert faster.speed_scale == 2.0 and faster.model_copy(
-        update={"speed_scale": 1.0}
-    ) == default_robot().model_copy(update={"speed_scale": 1.0})
+def test_a_robot_override_changes_only_the_fields_it_names() -> None:
+    assert robot_for(Overrides().robot_changes) == default_robot()
+    changes = Overrides(speed_scale=2.0, surface_loss_scale=0.5, gps_scale=3.0).robot_changes
+    assert changes == {"speed_scale": 2.0, "surface_loss_scale": 0.5}
+    changed = robot_for(changes)
+    assert changed.speed_scale == 2.0 and changed.surface_loss_scale == 0.5
+    assert changed.model_copy(update=default_robot().model_dump()) == default_robot()
     with pytest.raises(ConfigError, match="speed_scale"):
-        robot_for(0.0)
+        robot_for({"speed_scale": 0.0})
+    with pytest.raises(ConfigError, match="surface_loss_scale"):
+        robot_for({"surface_loss_scale": -0.1})
 
 
 def test_a_slower_robot_drives_less_far_in_the_same_time() -> None:
@@ -51,19 +60,21 @@ def test_a_slower_robot_drives_less_far_in_the_same_time() -> None:
     assert distance[0] < 0.7 * distance[1]
 
 
-def test_sweep_accepts_the_speed_scale() -> None:
+def test_sweep_accepts_the_calibrated_speeds() -> None:
     specs = sweep_specs("encinitas", "speed_scale", (0.8, 1.2), 2, TREES)
     assert [s.overrides.speed_scale for s in specs] == [0.8, 0.8, 1.2, 1.2]
     assert specs[0].seed == specs[2].seed  # common random numbers across values
+    specs = sweep_specs("aldrich", "surface_loss_scale", (0.5, 1.0), 1, TREES)
+    assert [s.overrides.surface_loss_scale for s in specs] == [0.5, 1.0]
 
 
 def test_sensitivity_table_and_figure(tmp_path: Path) -> None:
     points = [
         Point(knob, value, key, Estimate(value * 3, value * 2, value * 4, 5, "Poisson exact"))
-        for knob in ("speed_scale", "gps_scale")
+        for knob in ("speed_scale", "surface_loss_scale", "gps_scale")
         for value in (0.5, 1.0)
         for key in ("encinitas_low", "encinitas_high")
     ]
     lines = write_csv(tmp_path / "s.csv", points).read_text().splitlines()
-    assert lines[0] == "knob,value,condition,sets,skips_per_set,low,high" and len(lines) == 9
+    assert lines[0] == "knob,value,condition,sets,skips_per_set,low,high" and len(lines) == 13
     assert plot(tmp_path / "s.png", points, 5).stat().st_size > 0

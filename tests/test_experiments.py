@@ -103,11 +103,18 @@ def test_ratio_ci_covers_a_known_pooled_mean() -> None:
 def test_count_ci_covers_a_poisson_rate_and_exact_interval_matches_tables() -> None:
     rng = np.random.default_rng(3)
     summary = count_ci(rng.poisson(9.0, 200))
-    assert summary.mean.covers(9.0) and summary.poisson.covers(9.0)
+    assert summary.mean.covers(9.0) and summary.mean.method == "Poisson exact"
     assert summary.range_low < 9.0 < summary.range_high
     assert sum(summary.distribution) == 200
     assert poisson_exact_ci(9) == pytest.approx((4.1154, 17.0848), abs=1e-3)
     assert poisson_exact_ci(0)[0] == 0.0
+
+
+def test_a_count_interval_never_goes_below_zero_nor_collapses_when_nothing_was_counted() -> None:
+    few = count_ci([0, 0, 0, 0, 2])  # a t-interval over these sets gives 0.40 [-0.71, 1.51]
+    assert few.mean.low >= 0.0 and few.mean.covers(0.4)
+    none = count_ci([0] * 5)
+    assert none.mean.low == 0.0 and none.mean.high == pytest.approx(3.689 / 5, abs=1e-3)
 
 
 def test_report_says_not_available_without_road_following(tmp_path: Path) -> None:

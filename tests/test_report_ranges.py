@@ -8,7 +8,7 @@ import pytest
 
 from bt_nav.experiments.findings import range_finding
 from bt_nav.experiments.protocol import ALDRICH_HIGH, ENCINITAS_LOW, TrialSpec, expand
-from bt_nav.experiments.report import CALIBRATED_COURSE, PREDICTED, markdown_table, report_rows
+from bt_nav.experiments.report import CALIBRATED_SHORTCUT, PREDICTED, markdown_table, report_rows
 from bt_nav.experiments.results import TrialOutcome, WaypointRow
 from bt_nav.experiments.stats import paper_proportion_range, proportion_ci
 from bt_nav.experiments.summary import summarise
@@ -49,9 +49,10 @@ def test_rows_say_what_was_calibrated_and_which_predictions_miss_the_paper() -> 
         skips.paper_range == "4.1-17.1 (Poisson 95%)" and skips.inside is False and skips.basis == PREDICTED
     )
     course = rows[(ALDRICH_HIGH.title, "course time (s)")]
-    assert course.basis == CALIBRATED_COURSE and course.inside is True
+    assert course.basis == CALIBRATED_SHORTCUT and course.inside is True
     shortcut = rows[(ALDRICH_HIGH.title, "share of trials with a shortcut")]
     assert shortcut.value.startswith("1.00 [") and shortcut.inside is True
-    finding = range_finding(list(rows.values()))
-    assert "Encinitas, low 5-HT, skips per 6 trials" in finding and "course time" not in finding
+    outside, fitted = range_finding(list(rows.values())).splitlines()
+    assert "Encinitas, low 5-HT, skips per 6 trials" in outside and "course time" not in outside
+    assert fitted.startswith("- Not checks") and "Aldrich, high 5-HT, course time (s)" in fitted
     assert "| predicted | **no** |" in markdown_table(list(rows.values()))

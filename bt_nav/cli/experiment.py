@@ -1,4 +1,4 @@
-"""`bt-nav experiment paper|calibrate|sweep`: the paper's protocol, the speed calibration, and sweeps."""
+"""`bt-nav experiment paper|calibrate|sweep|sensitivity`: the paper's protocol, its calibration, sweeps."""
 
 from __future__ import annotations
 
@@ -17,6 +17,13 @@ WorkersOption = Annotated[int | None, typer.Option(help="Worker processes (defau
 TreesOption = Annotated[Path, typer.Option(help="Folder holding the mission files.")]
 FormatOption = Annotated[str, typer.Option("--format", help="Figure format: png, pdf or svg.")]
 DpiOption = Annotated[int, typer.Option(help="Figure resolution, dots per inch.")]
+RoutesOption = Annotated[
+    str,
+    typer.Option(
+        help="lab: the waypoints the lab's app drove (22-47 m apart, the default); paper: the paper's "
+        "50-60 m spacing drawn along the same sidewalks (with the robot calibrated on them)."
+    ),
+]
 ResumeOption = Annotated[
     bool, typer.Option(help="Keep the trials already stored in the output folder; run only the rest.")
 ]
@@ -47,21 +54,15 @@ def paper(
     figure_format: FormatOption = "png",
     dpi: DpiOption = 150,
     resume: ResumeOption = False,
-    routes: Annotated[
-        str,
-        typer.Option(
-            help="lab: the waypoints the lab's app drove (22-47 m apart, the default); paper: the paper's "
-            "50-60 m spacing drawn along the same sidewalks."
-        ),
-    ] = "lab",
+    routes: RoutesOption = "lab",
 ) -> None:
     """Run the paper's protocol (Encinitas 6+6 trials, Aldrich 4, road following if present) over N seeds."""
     from bt_nav.experiments.paper import run_paper
-    from bt_nav.experiments.protocol import Overrides, route_variant
+    from bt_nav.experiments.protocol import Overrides, on_routes
     from bt_nav.figure_style import FigureOutput
 
     figures = FigureOutput(figure_format, dpi)
-    changes = Overrides(time_limit_s=time_limit_s, route_variant=route_variant(routes))
+    changes = on_routes(routes, Overrides(time_limit_s=time_limit_s))
     result = run_paper(
         seeds, out, workers, _backend(backend), trees, changes, figure_output=figures, resume=resume
     )
@@ -75,42 +76,51 @@ def paper(
 @experiment_app.command("calibrate")
 def calibrate(
     seeds: Annotated[
-        int, typer.Option(min=1, help="Sets of the 4 Aldrich high-5-HT trials per evaluated speed scale.")
+        int,
+        typer.Option(
+            min=1, help="Road-following trials, and sets of the 4 Aldrich high-5-HT trials, per evaluation."
+        ),
     ] = 10,
     workers: WorkersOption = None,
     backend: BackendOption = "local",
     out: Annotated[
         Path | None,
-        typer.Option(help="Robot data file to write (default: the shipped bt_nav/worlds/robot.yaml)."),
+        typer.Option(
+            help="Robot data file to write (default: the route set's shipped file in bt_nav/worlds)."
+        ),
     ] = None,
     trees: TreesOption = Path("trees"),
     tolerance: Annotated[
-        float, typer.Option(min=1e-6, help="Stop when the speed scale is known to within this.")
-    ] = 1e-3,
+        float, typer.Option(min=1e-6, help="Stop when each fitted parameter is known to within this.")
+    ] = 5e-3,
+    routes: RoutesOption = "lab",
 ) -> None:
-    """Fit the robot's speed scale so the simulated Aldrich course takes the paper's 6:01; write it."""
+    """Fit the paved speed (road following's 6:40) and the surfaces' speed loss (the shortcut runs' 6:01)."""
     from bt_nav.experiments.calibrate import SCALE_TOLERANCE, write_calibration
     from bt_nav.experiments.calibrate import calibrate as run_calibration
+    from bt_nav.experiments.protocol import ROBOT_FILES, route_variant
     from bt_nav.sim.robot_file import robot_file
 
+    route_variant(routes)
     console = Console()
 
-    def show(scale: float, course_s: float) -> None:
-        console.print(f"speed_scale {scale:.4f}: mean course time {course_s:.1f} s", markup=False)
+    def show(values: dict[str, float], condition: str, course_s: float) -> None:
+        shown = ", ".join(f"{name} {value:.4f}" for name, value in values.items())
+        console.print(f"{shown}: {condition} mean course time {course_s:.1f} s", markup=False)
 
     result = run_calibration(
-        seeds, workers, _backend(backend), trees, on_evaluation=show, tolerance=tolerance
+        seeds, workers, _backend(backend), trees, routes, on_evaluation=show, tolerance=tolerance
     )
-    command = f"bt-nav experiment calibrate --seeds {seeds}"
+    command = f"bt-nav experiment calibrate --seeds {seeds} --routes {routes}"
     if tolerance != SCALE_TOLERANCE:
         command += f" --tolerance {tolerance:g}"
-    path = write_calibration(out or robot_file(), result, command)
-    console.print(
-        f"speed_scale {result.speed_scale} (course {result.course_time_s:.1f} s over {result.trials} trials) "
-        f"written to {path}",
-        markup=False,
-        highlight=False,
+    path = write_calibration(out or robot_file(ROBOT_FILES[routes]), result, command)
+    fitted = ", ".join(
+        f"{fit.course.parameter} {fit.value} ({fit.course.condition.key} {fit.time_s.mean:.1f} s over "
+        f"{fit.time_s.n} trials)"
+        for fit in result.fits
     )
+    console.print(f"{fitted} written to {path}", markup=False, highlight=False)
 
 
 @experiment_app.command("sweep")
@@ -125,6 +135,9 @@ def sweep(
     speed_scale: Annotated[
         str | None, typer.Option(help="Sweep the robot's speed scale (the calibrated one is in robot.yaml).")
     ] = None,
+    surface_loss_scale: Annotated[
+        str | None, typer.Option(help="Sweep the scale on the surfaces' speed loss (calibrated: robot.yaml).")
+    ] = None,
     seeds: Annotated[int, typer.Option(min=1, help="Trials per swept value.")] = 100,
     workers: WorkersOption = None,
     backend: BackendOption = "local",
@@ -136,7 +149,7 @@ def sweep(
     dpi: DpiOption = 150,
     resume: ResumeOption = False,
 ) -> None:
-    """Vary one parameter: one of --serotonin, --arrival-radius, --gps-scale, --spacing, --speed-scale."""
+    """Vary one parameter: --serotonin, --arrival-radius, --gps-scale, --spacing, --speed-scale, ..."""
     from bt_nav.experiments.sweep import Parameter, parse_range, run_sweep
     from bt_nav.figure_style import FigureOutput
 
@@ -146,12 +159,13 @@ def sweep(
         ("gps_scale", gps_scale),
         ("spacing_m", spacing),
         ("speed_scale", speed_scale),
+        ("surface_loss_scale", surface_loss_scale),
     )
     given = [(name, text) for name, text in options if text is not None]
     if len(given) != 1:
         raise ConfigError(
-            "give exactly one of --serotonin, --arrival-radius, --gps-scale, --spacing, --speed-scale "
-            "(start:stop:count)"
+            "give exactly one of --serotonin, --arrival-radius, --gps-scale, --spacing, --speed-scale, "
+            "--surface-loss-scale (start:stop:count)"
         )
     parameter, text = given[0]
     folder = out or Path(f"experiments/sweep-{parameter}")
@@ -169,6 +183,9 @@ def sweep(
 @experiment_app.command("sensitivity")
 def sensitivity(
     speed_scale: Annotated[str | None, typer.Option(help="Speed scales: start:stop:count or a list.")] = None,
+    surface_loss_scale: Annotated[
+        str | None, typer.Option(help="Scales on the surfaces' speed loss: start:stop:count or a list.")
+    ] = None,
     gps_scale: Annotated[
         str | None, typer.Option(help="GPS error scales: start:stop:count or a list.")
     ] = None,
@@ -178,17 +195,16 @@ def sensitivity(
     out: Annotated[Path, typer.Option(help="Output folder.")] = Path("experiments/sensitivity"),
     trees: TreesOption = Path("trees"),
 ) -> None:
-    """Encinitas skips per 6 trials against the speed scale and/or the GPS error, with the paper's ranges."""
+    """Encinitas skips per 6 trials against the speeds and/or the GPS error, with the paper's ranges."""
     from bt_nav.experiments.sensitivity import Knob, run_sensitivity
     from bt_nav.experiments.sweep import parse_range
 
-    knobs: dict[Knob, tuple[float, ...]] = {}
-    if speed_scale is not None:
-        knobs["speed_scale"] = parse_range(speed_scale)
-    if gps_scale is not None:
-        knobs["gps_scale"] = parse_range(gps_scale)
+    given: dict[Knob, str | None] = {
+        "speed_scale": speed_scale, "surface_loss_scale": surface_loss_scale, "gps_scale": gps_scale
+    }  # fmt: skip
+    knobs = {knob: parse_range(text) for knob, text in given.items() if text is not None}
     if not knobs:
-        raise ConfigError("give --speed-scale and/or --gps-scale (start:stop:count)")
+        raise ConfigError("give --speed-scale, --surface-loss-scale and/or --gps-scale (start:stop:count)")
     _, files = run_sensitivity(knobs, seeds, out, workers, _backend(backend), trees)
     Console().print(f"figure in {files[1]}, table in {files[0]}", markup=False, highlight=False)
 

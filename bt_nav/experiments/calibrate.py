@@ -1,14 +1,21 @@
-"""`experiment calibrate`: fit the robot's speed scale to the paper's Aldrich course time, as simulated.
+"""`experiment calibrate`: fit the robot's two speeds to the paper's two Aldrich course times, as simulated.
 
-The paper's high-serotonin Aldrich trials took 6:01 on average (with their shortcuts). The simulated
-robot ends each leg at the first fix within 20 m of its waypoint, turns, meets obstacles and slows on
-grass and slopes, so the route's length says little about its course time: the speed scale is found by
-running the Aldrich high-5-HT protocol itself and solving ``mean course time(scale) = 361 s`` with
-Brent's method (`scipy.optimize.brentq`) over a fixed seed set (the same seeds at every scale, so the
-curve is smooth enough to solve). The fitted value goes to the robot data file with how it was made.
+The paper's Aldrich robot took 6:40 following the road and 6:01 on the high-serotonin GoToWaypoint runs
+with their shortcuts. The simulated robot ends each leg at the first fix within 20 m of its waypoint,
+turns, meets obstacles and slows on grass and slopes, so a route's length says little about its course
+time: each parameter is found by running the simulated protocol itself. Two numbers fit two parameters:
 
-Nothing else is fitted: the skip counts, shortcut shares, skip places and the road-following comparison
-are predictions of the calibrated model (docs/calibration.md).
+- `RobotConfig.speed_scale`, the speed on paving, on the road-following course (it drives the sidewalk);
+- `RobotConfig.surface_loss_scale`, a factor on the speed every unpaved surface loses (keeping their
+  assumed ratios), on the shortcut course (it crosses the lawns, mulch and the bowl's banks).
+
+They are solved in turn (Gauss-Seidel): speed on the road course at the current loss scale, then the loss
+scale on the shortcut course at that speed, until the road course still meets its time at the new loss
+scale. Each solve brackets the root with secant steps and finishes with Brent's method
+(`scipy.optimize.brentq`) over a fixed seed set (the same seeds at every evaluation, so the curve is
+smooth enough to solve). The fitted values go to the robot data file of the route set with how they were
+made. Nothing else is fitted: skip counts, shortcut shares, skip places, skip times, waypoints reached
+and energy stay predictions (docs/calibration.md); the road / shortcut time ratio follows from the two.
 """
 
 from __future__ import annotations
@@ -22,19 +29,66 @@ import numpy as np
 from scipy.optimize import brentq
 
 from bt_nav.errors import BtNavError, ConfigError
-from bt_nav.experiments.protocol import ALDRICH_HIGH, DEFAULT_TREES, Overrides, expand
-from bt_nav.experiments.report import PAPER_ALDRICH_COURSE_S
+from bt_nav.experiments.protocol import (
+    ALDRICH_HIGH,
+    ALDRICH_ROAD,
+    DEFAULT_TREES,
+    Condition,
+    Overrides,
+    expand,
+    route_variant,
+)
+from bt_nav.experiments.report import PAPER_ALDRICH_COURSE_S, PAPER_ROAD_COURSE_S
 from bt_nav.experiments.runner import Backend, run_trials
-from bt_nav.experiments.stats import mean_ci
+from bt_nav.experiments.stats import Estimate, mean_ci
 from bt_nav.sim.robot import RobotConfig
 from bt_nav.sim.robot_file import write_robot_file
 
-START_SCALE = 1.0
-"""Where the search starts, whatever the shipped file holds, so a clean clone reproduces the fit."""
+START = {"speed_scale": 1.0, "surface_loss_scale": 1.0}
+"""Where the search starts (the class defaults), whatever the shipped file holds, so a clean clone
+reproduces the fit."""
 FAST_OFFSET_US = 200.0
 """The "fast" throttle pulse (1700 µs) as an offset from neutral."""
-SCALE_TOLERANCE = 1e-3
-"""Brent's method stops when the scale is known to within this."""
+SCALE_TOLERANCE = 5e-3
+"""Brent's method stops when a parameter is known to within this: 0.5 % of a scale moves a course time
+by about 2 s, a quarter of its 95 % interval over 10 seeds."""
+MATCH = 0.015
+"""The road course counts as still met at the new loss scale within this share of its target."""
+MAX_ROUNDS = 4
+FIRST_STEP = 1.1
+"""The first bracketing step from a start, as a factor (secant steps follow)."""
+MAX_STEP = 1.5
+"""The largest bracketing step, as a factor."""
+
+
+@dataclass(frozen=True, slots=True)
+class Course:
+    """One calibration target: a condition's course time fits one robot parameter.
+
+    Args:
+        condition: The condition whose complete trials are timed.
+        target_s: The paper's course time, s.
+        parameter: The `RobotConfig` field fitted to it.
+        rising: True when the course time rises with the parameter.
+    """
+
+    condition: Condition
+    target_s: float
+    parameter: str
+    rising: bool
+
+
+ROAD_COURSE = Course(ALDRICH_ROAD, PAPER_ROAD_COURSE_S, "speed_scale", rising=False)
+SHORTCUT_COURSE = Course(ALDRICH_HIGH, PAPER_ALDRICH_COURSE_S, "surface_loss_scale", rising=True)
+
+
+@dataclass(frozen=True, slots=True)
+class CourseFit:
+    """A course's simulated time at the calibrated values."""
+
+    course: Course
+    value: float
+    time_s: Estimate
 
 
 @dataclass(frozen=True, slots=True)
@@ -42,50 +96,147 @@ class Calibration:
     """What a calibration found.
 
     Args:
-        speed_scale: The fitted `RobotConfig.speed_scale`.
-        course_time_s: Mean simulated course time at it, s.
-        course_ci_s: Its 95 % interval, s.
-        trials: Trials per evaluation.
-        evaluations: (scale, mean course time) of every evaluation, in order.
+        values: The fitted `RobotConfig` fields.
+        fits: Each course's simulated time at them (road following first).
+        routes: The route set (``lab`` or ``paper``).
+        rounds: Gauss-Seidel rounds used.
+        evaluations: (speed scale, loss scale, condition key, mean course time) of every evaluation.
     """
 
-    speed_scale: float
-    course_time_s: float
-    course_ci_s: tuple[float, float]
-    trials: int
-    evaluations: tuple[tuple[float, float], ...]
+    values: dict[str, float]
+    fits: tuple[CourseFit, ...]
+    routes: str
+    rounds: int
+    evaluations: tuple[tuple[float, float, str, float], ...]
 
 
 def fit_scale(
     course_time_s: Callable[[float], float],
     target_s: float,
-    start: float = START_SCALE,
+    start: float = 1.0,
     tolerance: float = SCALE_TOLERANCE,
+    rising: bool = False,
 ) -> float:
-    """The scale at which `course_time_s(scale)` meets `target_s` (course time falls as speed rises).
+    """The parameter at which `course_time_s` meets `target_s` (falling with it unless `rising`).
 
-    Brackets the root by stepping from `start` in factors of 1.5 (up if the course is too slow, down
-    if too fast), then solves with Brent's method to within `tolerance`.
+    Brackets the root from `start`: a first step of `FIRST_STEP`, then secant steps overshooting by a
+    tenth; where the secant points the wrong way or too far (a seed set's curve has small steps and flat
+    stretches) the step grows by `FIRST_STEP` each time instead, never more than `MAX_STEP`. Then solves
+    with Brent's method to within `tolerance`.
 
     Raises:
         BtNavError: No bracket within a factor of 16 of `start`.
     """
-    low = high = start
-    gap = course_time_s(start) - target_s
-    for _ in range(8):
-        if gap > 0.0:  # too slow: speed up
-            low, high = high, high * 1.5
-            gap = course_time_s(high) - target_s
-            if gap <= 0.0:
-                break
-        else:
-            low, high = low / 1.5, low
-            gap = course_time_s(low) - target_s
-            if gap >= 0.0:
-                break
+    sign = 1.0 if rising else -1.0
+
+    def gap(x: float) -> float:  # > 0: the parameter must fall; < 0: it must rise
+        return sign * (course_time_s(x) - target_s)
+
+    x0, g0 = start, gap(start)
+    factor = FIRST_STEP
+    x1 = x0 / factor if g0 > 0.0 else x0 * factor
+    while start / 16.0 <= x1 <= start * 16.0:
+        g1 = gap(x1)
+        if g0 == 0.0 or g1 == 0.0 or (g0 > 0.0) != (g1 > 0.0):
+            low, high = sorted((x0, x1))
+            return float(brentq(gap, low, high, xtol=tolerance))
+        factor = min(factor * FIRST_STEP, MAX_STEP)
+        grown = x1 / factor if g1 > 0.0 else x1 * factor
+        secant = x1 - 1.1 * g1 * (x1 - x0) / (g1 - g0) if g1 != g0 else math.nan
+        bounds = sorted((x1, x1 / MAX_STEP if g1 > 0.0 else x1 * MAX_STEP))
+        usable = math.isfinite(secant) and bounds[0] <= secant <= bounds[1] and secant != x1
+        x0, g0 = x1, g1
+        x1 = secant if usable else grown
+    raise BtNavError(f"no value within {start / 16:g}-{start * 16:g} gives {target_s:.0f} s")
+
+
+CourseTime = Callable[[Condition, dict[str, float]], Estimate]
+"""Mean course time of a condition's complete trials at given robot values."""
+
+
+def simulated_course_time(
+    seeds: int, workers: int | None, backend: Backend, trees: Path, routes: str
+) -> CourseTime:
+    """Course times from the simulator: `seeds` sets of the condition's trials on the route set."""
+    if seeds < 1:
+        raise ConfigError(f"Expected `seeds` >= 1, actually: {seeds}")
+    variant = route_variant(routes)
+
+    def course_time(condition: Condition, values: dict[str, float]) -> Estimate:
+        changes = Overrides(
+            speed_scale=values["speed_scale"],
+            surface_loss_scale=values["surface_loss_scale"],
+            route_variant=variant,
+        )
+        specs = expand((condition,), seeds, trees, changes, tracks_per_condition=0)
+        times = [o.elapsed_s for o in run_trials(specs, workers, backend, progress=False) if o.complete]
+        return mean_ci(times) if times else mean_ci([math.inf])
+
+    return course_time
+
+
+class _Evaluator:
+    """Course times at given robot values, each evaluation made once and kept, in the order made."""
+
+    def __init__(
+        self, course_time: CourseTime, on_evaluation: Callable[[dict[str, float], str, float], None] | None
+    ) -> None:
+        self._course_time = course_time
+        self._on_evaluation = on_evaluation
+        self._cache: dict[tuple[str, float, float], Estimate] = {}
+        self.order: list[tuple[float, float, str, float]] = []
+
+    def time(self, condition: Condition, values: dict[str, float]) -> Estimate:
+        speed, loss = round(values["speed_scale"], 9), round(values["surface_loss_scale"], 9)
+        key = (condition.key, speed, loss)
+        if key not in self._cache:
+            rounded = {"speed_scale": speed, "surface_loss_scale": loss}
+            estimate = self._course_time(condition, rounded)
+            self._cache[key] = estimate
+            self.order.append((speed, loss, condition.key, estimate.mean))
+            if self._on_evaluation is not None:
+                self._on_evaluation(rounded, condition.key, estimate.mean)
+        return self._cache[key]
+
+    def solve(self, course: Course, values: dict[str, float], tolerance: float) -> float:
+        def time_at(x: float) -> float:
+            return self.time(course.condition, {**values, course.parameter: x}).mean
+
+        fitted = fit_scale(time_at, course.target_s, values[course.parameter], tolerance, course.rising)
+        return round(fitted, 4)
+
+
+def fit_courses(
+    course_time: CourseTime,
+    routes: str = "lab",
+    on_evaluation: Callable[[dict[str, float], str, float], None] | None = None,
+    tolerance: float = SCALE_TOLERANCE,
+) -> Calibration:
+    """Fit speed scale and loss scale to the two course times, in Gauss-Seidel rounds from `START`.
+
+    `on_evaluation(values, condition key, mean course time)` is called after each evaluation (progress).
+
+    Raises:
+        BtNavError: No root, or the rounds do not settle within `MAX_ROUNDS`.
+    """
+    evaluator = _Evaluator(course_time, on_evaluation)
+    values = dict(START)
+    rounds = 0
+    road = Estimate(math.nan, math.nan, math.nan, 0, "t")
+    while rounds < MAX_ROUNDS:
+        rounds += 1
+        values["speed_scale"] = evaluator.solve(ROAD_COURSE, values, tolerance)
+        values["surface_loss_scale"] = evaluator.solve(SHORTCUT_COURSE, values, tolerance)
+        road = evaluator.time(ROAD_COURSE.condition, values)
+        if abs(road.mean - ROAD_COURSE.target_s) <= MATCH * ROAD_COURSE.target_s:
+            break
     else:
-        raise BtNavError(f"no speed scale within {start / 16:g}-{start * 16:g} gives {target_s:.0f} s")
-    return float(brentq(lambda s: course_time_s(s) - target_s, low, high, xtol=tolerance))
+        raise BtNavError(f"the course times did not settle in {MAX_ROUNDS} rounds: road {road.mean:.1f} s")
+    fits = tuple(
+        CourseFit(course, values[course.parameter], evaluator.time(course.condition, values))
+        for course in (ROAD_COURSE, SHORTCUT_COURSE)
+    )  # the figures reported are those of the values written, not of a nearby evaluation
+    return Calibration(values, fits, routes, rounds, tuple(evaluator.order))
 
 
 def calibrate(
@@ -93,53 +244,44 @@ def calibrate(
     workers: int | None = None,
     backend: Backend = "local",
     trees: Path = DEFAULT_TREES,
-    target_s: float = PAPER_ALDRICH_COURSE_S,
-    on_evaluation: Callable[[float, float], None] | None = None,
+    routes: str = "lab",
+    on_evaluation: Callable[[dict[str, float], str, float], None] | None = None,
     tolerance: float = SCALE_TOLERANCE,
 ) -> Calibration:
-    """Fit the speed scale on `seeds` sets of the Aldrich high-5-HT trials (4 trials per set).
+    """Fit both scales on `seeds` road-following trials and `seeds` sets of 4 shortcut trials per evaluation.
 
-    `on_evaluation(scale, mean course time)` is called after each evaluation (for progress).
+    Raises:
+        ConfigError: `seeds` below 1 or an unknown route set.
+        BtNavError: No root, or the rounds do not settle within `MAX_ROUNDS`.
     """
-    if seeds < 1:
-        raise ConfigError(f"Expected `seeds` >= 1, actually: {seeds}")
-    cache: dict[float, tuple[float, float, float, int]] = {}
-    order: list[tuple[float, float]] = []
+    course_time = simulated_course_time(seeds, workers, backend, trees, routes)
+    return fit_courses(course_time, routes, on_evaluation, tolerance)
 
-    def course(scale: float) -> float:
-        key = round(scale, 9)
-        if key not in cache:
-            specs = expand((ALDRICH_HIGH,), seeds, trees, Overrides(speed_scale=key), tracks_per_condition=0)
-            times = [o.elapsed_s for o in run_trials(specs, workers, backend, progress=False) if o.complete]
-            estimate = mean_ci(times)
-            if math.isnan(estimate.mean):
-                estimate = mean_ci([math.inf])
-            cache[key] = (estimate.mean, estimate.low, estimate.high, len(specs))
-            order.append((key, estimate.mean))
-            if on_evaluation is not None:
-                on_evaluation(key, estimate.mean)
-        return cache[key][0]
 
-    scale = round(fit_scale(course, target_s, tolerance=tolerance), 4)
-    course(scale)  # the figures reported are those of the value written, not of a nearby evaluation
-    mean, low, high, trials = cache[round(scale, 9)]
-    return Calibration(scale, mean, (low, high), trials, tuple(order))
+def _fast_mps() -> float:
+    config = RobotConfig()
+    return float(np.interp(FAST_OFFSET_US, config.pulse_offsets_us, config.pulse_speeds_mps))
 
 
 def write_calibration(path: Path, result: Calibration, command: str) -> Path:
-    """Write the fitted speed scale to the robot data file with the command and fit that made it."""
-    fast_mps = float(
-        np.interp(FAST_OFFSET_US, RobotConfig().pulse_offsets_us, RobotConfig().pulse_speeds_mps)
-    )
+    """Write the fitted values to a robot data file with the command and fit that made them."""
+    speed, loss = result.values["speed_scale"], result.values["surface_loss_scale"]
     lines = [
         "The simulated robot's calibrated parameters (bt_nav.sim.robot_file; every other RobotConfig",
-        "field keeps its documented default). Written by:",
+        f"field keeps its documented default), on the {result.routes} routes. Written by:",
         f"  {command}",
-        f"which solved mean course time = {PAPER_ALDRICH_COURSE_S:.0f} s (the paper's Aldrich 6:01, high",
-        f"5-HT, with shortcuts) over {result.trials} simulated Aldrich trials (Brent's method):",
-        f"mean course time {result.course_time_s:.1f} s [{result.course_ci_s[0]:.1f}, "
-        f"{result.course_ci_s[1]:.1f}] at speed_scale {result.speed_scale}",
-        f"(fast pulse on paving: {fast_mps * result.speed_scale:.3f} m/s). Nothing else is fitted "
-        "(docs/calibration.md).",
+        "which solved, over the same seeds at every evaluation (Gauss-Seidel rounds of Brent's method,",
+        f"{result.rounds} round(s), {len(result.evaluations)} evaluations):",
     ]
-    return write_robot_file(path, {"speed_scale": result.speed_scale}, "\n".join(lines))
+    for fit in result.fits:
+        time = fit.time_s
+        lines.append(
+            f"  {fit.course.condition.title}: mean course time = {fit.course.target_s:.0f} s for "
+            f"{fit.course.parameter}: {time.mean:.1f} s [{time.low:.1f}, {time.high:.1f}] over "
+            f"{time.n} complete trials at {fit.value}"
+        )
+    lines += [
+        f"Fast pulse on paving: {_fast_mps() * speed:.3f} m/s; each unpaved surface loses {loss} times its",
+        "assumed share of that speed (docs/calibration.md). Nothing else is fitted.",
+    ]
+    return write_robot_file(path, dict(result.values), "\n".join(lines))

@@ -25,13 +25,19 @@ from bt_nav.experiments.summary import EARLIEST_QUIT_SHARE, ConditionSummary, Ro
 
 
 def range_finding(rows: Sequence[ReportRow]) -> str:
-    """One line naming every prediction that falls outside the paper's range (or saying none does)."""
+    """Every prediction outside the paper's range (or that none is), then the calibrated rows (no checks)."""
     judged = [r for r in rows if r.inside is not None and r.basis == PREDICTED]
     outside = [r for r in judged if not r.inside]
     if not outside:
-        return f"- All {len(judged)} predictions that can be judged fall inside the paper's range."
-    names = "; ".join(f"{r.condition}, {r.metric}: {r.value} against {r.paper_range}" for r in outside)
-    return f"- {len(outside)} of {len(judged)} predictions fall outside the paper's range: {names}."
+        lines = [f"- All {len(judged)} predictions that can be judged fall inside the paper's range."]
+    else:
+        names = "; ".join(f"{r.condition}, {r.metric}: {r.value} against {r.paper_range}" for r in outside)
+        lines = [f"- {len(outside)} of {len(judged)} predictions fall outside the paper's range: {names}."]
+    fitted = [r for r in rows if r.basis != PREDICTED and r.value != NOT_AVAILABLE]
+    if fitted:
+        names = "; ".join(f"{r.condition}, {r.metric}: {r.value} ({r.basis})" for r in fitted)
+        lines.append(f"- Not checks, because parameters were fitted to them: {names}.")
+    return "\n".join(lines)
 
 
 def _skip_time_finding(condition: Condition, summary: ConditionSummary, model_mean_s: float) -> str:
@@ -102,7 +108,7 @@ def _aldrich_finding(summary: ConditionSummary) -> str:
         f"{share:.0%} of the skips are at WP2-WP3 (predicted: the GPS zones follow the park's trees, "
         f"bowl and buildings, not the paper's skip places); {shortcut.text(2)} of the trials take a "
         f"shortcut (paper: all four). Course time {summary.course_time_s.text(0)} s vs the paper's 361 s "
-        "(6:01), on which the speed scale was calibrated, so it is not a check."
+        "(6:01), on which the surfaces' speed loss was calibrated, so it is not a check."
     )
 
 
@@ -113,7 +119,8 @@ def _road_finding(versus: RoadComparison) -> str:
     extra = "more" if gap > 0 else ("fewer" if gap < 0 else "as many")
     return (
         f"- {ALDRICH_ROAD.title}: on the same seeds as the shortcut runs it took {slower} "
-        f"({versus.time_ratio.text(3)} times the course time; paper 1.108) and used {energy} energy "
+        f"({versus.time_ratio.text(3)} times the course time; paper 1.108, a consequence of the two "
+        f"calibrated course times, not a check) and used {energy} energy "
         f"({versus.energy_ratio.text(3)} times; paper: less); {versus.every_waypoint.text(2)} of its trials "
         f"reached every waypoint against {versus.shortcut_every_waypoint.text(2)} of the shortcut runs: "
         f"it reached {extra} waypoints per trial (road - shortcut {versus.extra_waypoints.text(2)}; "
@@ -159,11 +166,12 @@ _CAVEATS = (
     "of the simulated parks (bt_nav/worlds/SOURCES.md): they are plausible, not surveyed, so per-waypoint "
     "skip rates reflect the simulated parks, and skip counts follow from how many legs take longer than "
     "the patience curve allows.",
-    "- One parameter is fitted to a paper figure: the robot's speed scale, so that the simulated Aldrich "
-    "course takes the paper's 6:01 (`bt-nav experiment calibrate`). The speed kept on each surface and "
-    "the GPS error magnitudes and correlation times are published figures or assumptions "
-    "(docs/calibration.md); the GPS zones follow the parks' trees, bowl and buildings. Every other "
-    "row is a prediction.",
+    "- Two parameters are fitted to paper figures (`bt-nav experiment calibrate`): the robot's speed on "
+    "paving, so that simulated road following takes the paper's 6:40, and a factor on every unpaved "
+    "surface's speed loss, so that the shortcut runs take its 6:01; their ratio follows. The surfaces' "
+    "relative speeds and the GPS error magnitudes and correlation times are published figures or "
+    "assumptions (docs/calibration.md); the GPS zones follow the parks' trees, bowl and buildings. Every "
+    "other row is a prediction.",
     "- On the robot the patience draw happened at each GPS fix (about 1 Hz, irregular); bt_nav draws at "
     "exact 1 s instants, which is what the paper's p(wait|t) describes.",
 )

@@ -30,6 +30,7 @@ from bt_nav.experiments.results import TrialOutcome, write_trials_csv
 from bt_nav.experiments.runner import Backend, plan_for, run_trials
 from bt_nav.experiments.store import OUTCOMES_FILE
 from bt_nav.experiments.summary import ConditionSummary, by_key, compare_road, summarise
+from bt_nav.experiments.variants import robot_for
 from bt_nav.figure_style import FigureOutput
 
 
@@ -113,13 +114,16 @@ def run_paper(
         if changes.route_variant is None
         else f"the {changes.route_variant} routes"
     )
+    robot = robot_for(changes.robot_changes)
     header = (
-        f"Routes: {routes}. "
+        f"Routes: {routes}; robot: speed_scale {robot.speed_scale}, surface_loss_scale "
+        f"{robot.surface_loss_scale} (calibrated on these routes' two Aldrich course times). "
         f"{seeds} repetitions of each condition's set of trials, {len(outcomes)} trials in {wall_s:.0f} s "
         f"wall ({backend} backend, {workers or 'all'} workers, Python {platform.python_version()}). "
-        "Intervals are 95%: Wilson for shares of trials, Student-t for means over trials or sets, a "
-        "cluster bootstrap over trials for mean skip times; the paper's range is the exact Poisson or "
-        "binomial 95% interval of its few events, or the issue's bar where it gives one."
+        "Intervals are 95%: Wilson for shares of trials, exact Poisson for skip counts, Student-t for "
+        "other means over trials or seed pairs, a cluster bootstrap over trials for mean skip times and "
+        "ratios; the paper's range is the exact Poisson or binomial 95% interval of its few events, or "
+        "the issue's bar where it gives one."
     )
     model_means = {key: model_mean_quit_s(model) for key, model in models.items()}
     findings = discussion(summaries, model_means, road, rows)

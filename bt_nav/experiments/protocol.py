@@ -10,12 +10,14 @@ paired, common-random-numbers comparison.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from bt_nav.errors import ConfigError
+from bt_nav.sim.robot_file import DEFAULT_ROBOT_FILE, load_robot_config, robot_file
 
 DEFAULT_TREES = Path("trees")
 """Where the shipped mission files live (relative to the repository root)."""
@@ -83,6 +85,8 @@ class Overrides:
         gps_scale: Factor on the world's GPS error sigma (bias and white noise), everywhere.
         spacing_m: Resample the route to waypoints about this far apart along it.
         speed_scale: The robot's speed scale (`RobotConfig.speed_scale`) instead of the calibrated one.
+        surface_loss_scale: The robot's factor on the surfaces' speed losses
+            (`RobotConfig.surface_loss_scale`) instead of the calibrated one.
         route_variant: Drive the variant ``<route>_<variant>`` of the mission's route (``paper_spacing``:
             the paper's 50-60 m spacing drawn along the same sidewalks, `bt_nav.sim.route_geometry`).
     """
@@ -94,7 +98,14 @@ class Overrides:
     gps_scale: float | None = None
     spacing_m: float | None = None
     speed_scale: float | None = None
+    surface_loss_scale: float | None = None
     route_variant: str | None = None
+
+    @property
+    def robot_changes(self) -> dict[str, float]:
+        """The `RobotConfig` fields these overrides set (empty: the shipped robot)."""
+        fields = {"speed_scale": self.speed_scale, "surface_loss_scale": self.surface_loss_scale}
+        return {name: value for name, value in fields.items() if value is not None}
 
 
 @dataclass(frozen=True, slots=True)
@@ -128,6 +139,8 @@ class TrialSpec:
 
 ROUTE_SETS = {"lab": None, "paper": "paper_spacing"}
 """`--routes` choices: the lab's recorded routes, or their paper-spacing variants."""
+ROBOT_FILES = {"lab": DEFAULT_ROBOT_FILE, "paper": "robot_paper_spacing.yaml"}
+"""Each route set's robot data file: the course times it is calibrated on are driven on those routes."""
 
 
 def route_variant(routes: str) -> str | None:
@@ -135,6 +148,17 @@ def route_variant(routes: str) -> str | None:
     if routes not in ROUTE_SETS:
         raise ConfigError(f"Expected `--routes` to be one of {', '.join(ROUTE_SETS)}, actually: {routes!r}")
     return ROUTE_SETS[routes]
+
+
+def on_routes(routes: str, base: Overrides | None = None) -> Overrides:
+    """`base` driving the route set `routes`, with the robot calibrated on it (the default one: no change)."""
+    changes = dataclasses.replace(base or Overrides(), route_variant=route_variant(routes))
+    if ROBOT_FILES[routes] == DEFAULT_ROBOT_FILE:
+        return changes
+    robot = load_robot_config(robot_file(ROBOT_FILES[routes]))
+    return dataclasses.replace(
+        changes, speed_scale=robot.speed_scale, surface_loss_scale=robot.surface_loss_scale
+    )
 
 
 def trial_seed(seed_group: str, repetition: int, trial: int) -> int:

@@ -34,8 +34,11 @@ COURSE_TOLERANCE = 0.10
 ROAD_TIME_RATIO_BAR = (1.0, 1.2)
 """The issue's bar for road following's course time over the shortcut runs' (paper 6:40 / 6:01 = 1.108)."""
 PREDICTED = "predicted"
-CALIBRATED_COURSE = "calibrated (speed scale)"
-"""The basis of the one figure a parameter was fitted to (`bt-nav experiment calibrate`)."""
+CALIBRATED_SHORTCUT = "calibrated (surface loss scale)"
+CALIBRATED_ROAD = "calibrated (speed scale)"
+CALIBRATED_RATIO = "calibrated (follows from the two course times)"
+"""The bases of the figures parameters were fitted to (`bt-nav experiment calibrate`): the two Aldrich
+course times, and so their ratio."""
 PAPER_WAYPOINT_SPACING_M = (50.0, 60.0)
 """The paper's waypoint spacing: "Waypoints were approximately 50-60 meters apart" (caption of its park
 figure; its Encinitas results repeat "The waypoints were roughly 50-60 meters apart")."""
@@ -148,7 +151,7 @@ def _aldrich_rows(summary: ConditionSummary) -> list[ReportRow]:
             _percent_range(PAPER_ALDRICH_COURSE_S),
             course.text(0),
             f"{course.n} trials",
-            CALIBRATED_COURSE,
+            CALIBRATED_SHORTCUT,
             _within(course, *_bounds(PAPER_ALDRICH_COURSE_S)),
         ),
     ]
@@ -171,8 +174,24 @@ def _road_rows(summary: ConditionSummary | None, versus: RoadComparison | None) 
     every_low, every_high, every_range = _exact_range(1, 1)
     if summary is None:
         return [
-            ReportRow(title, "course time (s)", f"{PAPER_ROAD_COURSE_S:.0f} (6:40)", "", NOT_AVAILABLE, ""),
-            ReportRow(title, "course time, road / shortcut", paper_ratio, ratio_range, NOT_AVAILABLE, ""),
+            ReportRow(
+                title,
+                "course time (s)",
+                f"{PAPER_ROAD_COURSE_S:.0f} (6:40)",
+                "",
+                NOT_AVAILABLE,
+                "",
+                CALIBRATED_ROAD,
+            ),
+            ReportRow(
+                title,
+                "course time, road / shortcut",
+                paper_ratio,
+                ratio_range,
+                NOT_AVAILABLE,
+                "",
+                CALIBRATED_RATIO,
+            ),
             ReportRow(title, "trials reaching every waypoint", "1 of 1", every_range, NOT_AVAILABLE, ""),
             ReportRow(title, WAYPOINTS_ROAD_MINUS_SHORTCUT, "above 0", ">= 0", NOT_AVAILABLE, ""),
             ReportRow(title, "energy, road / shortcut", "below 1", "< 1", NOT_AVAILABLE, ""),
@@ -185,7 +204,8 @@ def _road_rows(summary: ConditionSummary | None, versus: RoadComparison | None) 
         _percent_range(PAPER_ROAD_COURSE_S),
         summary.course_time_s.text(0),
         n_trials,
-        inside=_within(summary.course_time_s, *_bounds(PAPER_ROAD_COURSE_S)),
+        CALIBRATED_ROAD,
+        _within(summary.course_time_s, *_bounds(PAPER_ROAD_COURSE_S)),
     )
     reached = f"{summary.reached.text(2)} waypoints per trial"
     if versus is None:
@@ -194,7 +214,8 @@ def _road_rows(summary: ConditionSummary | None, versus: RoadComparison | None) 
         course,
         ReportRow(
             title, "course time, road / shortcut", paper_ratio, ratio_range, versus.time_ratio.text(3),
-            f"{versus.time_ratio.n} seed pairs", inside=_within(versus.time_ratio, ratio_low, ratio_high),
+            f"{versus.time_ratio.n} seed pairs", CALIBRATED_RATIO,
+            _within(versus.time_ratio, ratio_low, ratio_high),
         ),
         ReportRow(
             title, "trials reaching every waypoint", "1 of 1", every_range,

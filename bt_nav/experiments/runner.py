@@ -123,7 +123,7 @@ class _TrackRecorder:
 def _run_plan(plan: TrialPlan, spec: TrialSpec, recorder: _TrackRecorder | None) -> MissionResult:
     observers = () if recorder is None else (recorder,)
     changes = spec.overrides
-    if changes.gps_scale is None and changes.speed_scale is None:
+    if changes.gps_scale is None and not changes.robot_changes:
         return run_trial(plan, observers)
     from bt_nav.drivers.sim import SimDriver
     from bt_nav.sim.camera import Camera
@@ -135,7 +135,7 @@ def _run_plan(plan: TrialPlan, spec: TrialSpec, recorder: _TrackRecorder | None)
     clock = SimClock()
     world = load_world(plan.world)
     simulation = Simulation(
-        world_for(world, changes.gps_scale), plan.route_name, robot_for(changes.speed_scale), seed=plan.seed
+        world_for(world, changes.gps_scale), plan.route_name, robot_for(changes.robot_changes), seed=plan.seed
     )
     if reads_key(plan.mission.build_tree(), keys.CAMERA):
         simulation.camera = Camera(world, seed=simulation.camera_seed)

@@ -1,14 +1,16 @@
-"""`experiment sensitivity`: Encinitas skips per 6 trials against the speed scale and the GPS error.
+"""`experiment sensitivity`: Encinitas skips per 6 trials against the speeds and the GPS error.
 
-The skip counts are predictions, never fitted; this shows how robust they are to the two knobs that
-move leg durations most. Each value runs the paper's Encinitas protocol (6 trials per set at low and at
-high serotonin, the same seeds at every value) and the figure marks the paper's 9 and 2 with the
-Poisson 95 % ranges those single counts support, and the calibrated value of each knob.
+The skip counts are predictions, never fitted; this shows how robust they are to the knobs that move
+leg durations most: the two calibrated speeds (on paving, and the surfaces' loss) and the GPS error.
+Each value runs the paper's Encinitas protocol (6 trials per set at low and at high serotonin, the same
+seeds at every value) and the figure marks the paper's 9 and 2 with the Poisson 95 % ranges those single
+counts support, and the calibrated value of each knob.
 """
 
 from __future__ import annotations
 
 import csv
+import dataclasses
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,9 +25,10 @@ from bt_nav.experiments.stats import Estimate, count_ci, poisson_exact_ci
 from bt_nav.figure_style import FigureOutput, styled_figure
 from bt_nav.sim.robot_file import default_robot
 
-Knob = Literal["speed_scale", "gps_scale"]
+Knob = Literal["speed_scale", "surface_loss_scale", "gps_scale"]
 KNOB_LABELS: dict[Knob, str] = {
-    "speed_scale": "robot speed scale (calibrated value marked)",
+    "speed_scale": "robot speed scale on paving (calibrated value marked)",
+    "surface_loss_scale": "scale on the surfaces' speed loss (calibrated value marked)",
     "gps_scale": "GPS error scale (x the derived zones' sigma)",
 }
 CONDITIONS = (ENCINITAS_LOW, ENCINITAS_HIGH)
@@ -43,25 +46,31 @@ class Point:
 
 
 def _knob_overrides(knob: Knob, value: float) -> Overrides:
-    return Overrides(speed_scale=value) if knob == "speed_scale" else Overrides(gps_scale=value)
+    if knob == "gps_scale":
+        return Overrides(gps_scale=value)
+    if knob == "surface_loss_scale":
+        return Overrides(surface_loss_scale=value)
+    return Overrides(speed_scale=value)
 
 
 def run_knob(
     knob: Knob, values: Sequence[float], seeds: int, workers: int | None, backend: Backend, trees: Path
 ) -> list[Point]:
-    """Skips per set at each value (the paper's Encinitas sets, `seeds` of them per value)."""
-    points = []
-    for value in values:
-        specs = expand(CONDITIONS, seeds, trees, _knob_overrides(knob, value), tracks_per_condition=0)
-        outcomes = run_trials(specs, workers, backend, progress=False)
-        for condition in CONDITIONS:
-            per_set: dict[int, int] = {}
-            for outcome in outcomes:
-                if outcome.spec.condition == condition.key:
-                    rep = outcome.spec.repetition
-                    per_set[rep] = per_set.get(rep, 0) + outcome.skips
-            points.append(Point(knob, value, condition.key, count_ci(list(per_set.values())).poisson))
-    return points
+    """Skips per set at each value (the paper's Encinitas sets, `seeds` of them per value), in one run."""
+    specs = [
+        dataclasses.replace(spec, label=repr(value))
+        for value in values
+        for spec in expand(CONDITIONS, seeds, trees, _knob_overrides(knob, value), tracks_per_condition=0)
+    ]
+    per_set: dict[tuple[str, str], dict[int, int]] = {}
+    for outcome in run_trials(specs, workers, backend, progress=False):
+        counts = per_set.setdefault((outcome.spec.label, outcome.spec.condition), {})
+        counts[outcome.spec.repetition] = counts.get(outcome.spec.repetition, 0) + outcome.skips
+    return [
+        Point(knob, value, condition.key, count_ci(list(per_set[(repr(value), condition.key)].values())).mean)
+        for value in values
+        for condition in CONDITIONS
+    ]
 
 
 def write_csv(path: Path, points: Sequence[Point]) -> Path:
@@ -82,7 +91,12 @@ def plot(path: Path, points: Sequence[Point], seeds: int) -> Path:
     """One panel per knob: simulated skips per 6 trials with 95 % intervals, the paper's counts and bands."""
     knobs = list(dict.fromkeys(p.knob for p in points))
     figure = styled_figure(5.2 * len(knobs), 4.2)
-    calibrated = {"speed_scale": default_robot().speed_scale, "gps_scale": 1.0}
+    robot = default_robot()
+    calibrated = {
+        "speed_scale": robot.speed_scale,
+        "surface_loss_scale": robot.surface_loss_scale,
+        "gps_scale": 1.0,
+    }
     for i, knob in enumerate(knobs):
         axes = figure.add_subplot(1, len(knobs), i + 1)
         for condition in CONDITIONS:

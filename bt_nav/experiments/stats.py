@@ -9,9 +9,12 @@ Four kinds of interval, each for the question it answers:
 - `ratio_ci`: the paper's "average time before skipping", a mean over skip *events*. Events in one
   trial are not independent, so trials are resampled (a paired bootstrap of per-trial sums and counts,
   `scipy.stats.bootstrap`, BCa) and the statistic is sum of skip times over number of skips.
-- `count_ci`: skips per set of trials (6 at Encinitas), one count per repetition. The mean count gets a
-  t-interval over repetitions and an exact Poisson (Garwood) interval on the total; the spread of
-  single counts (the 2.5-97.5 % range) is what one field set, like the paper's, could show.
+- `count_ci`: skips per set of trials (6 at Encinitas) or per trial, one count per repetition. The mean
+  count gets the exact Poisson (Garwood) interval on the total, which never goes below 0 and does not
+  collapse to a point when no set skipped (a t-interval over sets printed "0.40 [-0.28, 1.08]"); a
+  set's skips are bounded by its waypoints, so they spread no more than a Poisson count and the interval
+  is if anything wide. The spread of single counts (the 2.5-97.5 % range) is what one field set, like
+  the paper's, could show.
   `poisson_exact_ci` also gives the interval a single observed count supports: 9 skips is consistent
   with a true mean from 4.1 to 17.1, 2 skips with 0.24 to 7.2.
 """
@@ -68,15 +71,13 @@ class CountSummary:
     """Counts per repetition (for instance skips per 6 trials).
 
     Args:
-        mean: Mean count per repetition, with a t-interval.
-        poisson: Mean count per repetition, with the exact Poisson interval on the total.
+        mean: Mean count per repetition, with the exact Poisson interval on the total.
         range_low: 2.5 % quantile of single counts.
         range_high: 97.5 % quantile of single counts.
         distribution: How many repetitions showed each count (index = count).
     """
 
     mean: Estimate
-    poisson: Estimate
     range_low: float
     range_high: float
     distribution: tuple[int, ...]
@@ -191,16 +192,14 @@ def poisson_exact_ci(
 
 
 def count_ci(counts: Sequence[int] | npt.ArrayLike, confidence: float = CONFIDENCE) -> CountSummary:
-    """Summarise one count per repetition: mean with t and Poisson intervals, range and distribution."""
+    """Summarise one count per repetition: mean with the exact Poisson interval, range and distribution."""
     data = np.asarray(counts, dtype=np.int64)
     n = int(data.size)
     if n == 0:
-        nan = _nan_estimate(0, "t")
-        return CountSummary(nan, _nan_estimate(0, "Poisson exact"), math.nan, math.nan, ())
-    t_estimate = mean_ci(data.astype(float), confidence)
+        return CountSummary(_nan_estimate(0, "Poisson exact"), math.nan, math.nan, ())
     low, high = poisson_exact_ci(int(data.sum()), n, confidence)
     poisson = Estimate(float(data.mean()), low, high, n, "Poisson exact")
     tail = (1.0 - confidence) / 2.0
     range_low, range_high = (float(q) for q in np.quantile(data, [tail, 1.0 - tail]))
     distribution = tuple(int(k) for k in np.bincount(data))
-    return CountSummary(t_estimate, poisson, range_low, range_high, distribution)
+    return CountSummary(poisson, range_low, range_high, distribution)

@@ -89,7 +89,7 @@ class ConditionSummary:
         course_time_s: Clock seconds of the complete trials.
         completion_rate: Share of trials that reached the final waypoint (Wilson interval).
         reached: Waypoints reached per trial.
-        skips: Skips per trial.
+        skips: Skips per trial (exact Poisson interval).
         energy_j: Energy per trial.
         skip_rate_by_waypoint: Share of trials that skipped each waypoint (index 0 = WP1).
         skip_times_s: Every skip time, for histograms.
@@ -136,7 +136,7 @@ def summarise(key: str, outcomes: Sequence[TrialOutcome]) -> ConditionSummary:
         course_time_s=mean_ci([o.elapsed_s for o in outcomes if o.complete]),
         completion_rate=proportion_ci(sum(o.complete for o in outcomes), len(outcomes)),
         reached=mean_ci([o.reached for o in outcomes]),
-        skips=mean_ci([o.skips for o in outcomes]),
+        skips=count_ci([o.skips for o in outcomes]).mean,
         energy_j=mean_ci([o.energy_j for o in outcomes]),
         skip_rate_by_waypoint=tuple(float(x) for x in skipped / max(len(outcomes), 1)),
         skip_times_s=tuple(t for o in outcomes for t in o.skip_times_s),

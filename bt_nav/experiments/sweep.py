@@ -2,7 +2,8 @@
 
 The sweepable parameters are the serotonin level (0 = the paper's low, 1 = its high), the arrival
 radius, a factor on the world's GPS error, the waypoint spacing (the route resampled) and the robot's
-speed scale (the calibrated parameter, `bt-nav experiment calibrate`). The seed of
+two calibrated speeds (`bt-nav experiment calibrate`): its speed scale on paving and the scale on the
+surfaces' speed loss. The seed of
 trial r is the same for every swept value (common random numbers), so the curves show the effect of
 the parameter rather than seed-to-seed noise. Writes `sweep.csv`, `sweep.png` and `trials.csv`.
 """
@@ -28,10 +29,13 @@ from bt_nav.experiments.store import OUTCOMES_FILE
 from bt_nav.experiments.summary import ConditionSummary, by_key, summarise
 from bt_nav.figure_style import FigureOutput, paper_style, styled_figure
 
-Parameter = Literal["serotonin", "arrival_radius_m", "gps_scale", "spacing_m", "speed_scale"]
+Parameter = Literal[
+    "serotonin", "arrival_radius_m", "gps_scale", "spacing_m", "speed_scale", "surface_loss_scale"
+]
 PARAMETER_LABELS: dict[Parameter, str] = {
     "serotonin": "serotonin level (0 = low, 1 = high)",
-    "speed_scale": "robot speed scale (x pulse-speed curve)",
+    "speed_scale": "robot speed scale on paving (x pulse-speed curve)",
+    "surface_loss_scale": "scale on the surfaces' speed loss",
     "arrival_radius_m": "arrival radius (m)",
     "gps_scale": "GPS error scale (x world sigma)",
     "spacing_m": "waypoint spacing (m)",
@@ -75,6 +79,8 @@ def _overrides(parameter: Parameter, value: float, base: Overrides) -> Overrides
         return dataclasses.replace(base, gps_scale=value)
     if parameter == "speed_scale":
         return dataclasses.replace(base, speed_scale=value)
+    if parameter == "surface_loss_scale":
+        return dataclasses.replace(base, surface_loss_scale=value)
     return dataclasses.replace(base, spacing_m=value)
 
 
@@ -162,23 +168,27 @@ def run_sweep(
     return SweepResult(parameter, tuple(values), summaries, tuple(outcomes), files)
 
 
-def _estimates(summary: ConditionSummary) -> tuple[Estimate, ...]:
-    return tuple(getattr(summary, metric) for metric in _METRICS)
-
-
 def write_sweep_csv(
     path: Path, parameter: Parameter, values: Sequence[float], summaries: Sequence[ConditionSummary]
 ) -> Path:
-    """One row per value: trials, completion rate, and mean/low/high of each metric."""
+    """One row per value: trials, completion rate, and mean/low/high of each metric, unrounded.
+
+    The interval ends are those the figure draws (`band`): never below 0, counts never above the
+    route's waypoints.
+    """
     path.parent.mkdir(parents=True, exist_ok=True)
     header = [parameter, "trials", "completion_rate"]
     header += [f"{metric}_{part}" for metric in _METRICS for part in ("mean", "low", "high")]
+    waypoints = max((len(s.skip_rate_by_waypoint) for s in summaries), default=0)
+    bands = {metric: band(metric, [getattr(s, metric) for s in summaries], waypoints) for metric in _METRICS}
     with path.open("w", newline="", encoding="utf-8") as handle:
         writer = csv.writer(handle, lineterminator="\n")
         writer.writerow(header)
-        for value, summary in zip(values, summaries, strict=True):
+        for i, (value, summary) in enumerate(zip(values, summaries, strict=True)):
             cells = [repr(value), str(summary.trials), repr(summary.completion_rate.mean)]
-            cells += [repr(x) for e in _estimates(summary) for x in (e.mean, e.low, e.high)]
+            for metric in _METRICS:
+                low, high = bands[metric]
+                cells += [repr(getattr(summary, metric).mean), repr(float(low[i])), repr(float(high[i]))]
             writer.writerow(cells)
     return path
 

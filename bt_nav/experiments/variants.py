@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 from geographiclib.geodesic import Geodesic
+from pydantic import ValidationError
 
 from bt_nav.blackboard.mission import Waypoint
 from bt_nav.errors import ConfigError
@@ -120,14 +121,16 @@ class ScaledGpsWorld:
         )
 
 
-def robot_for(speed_scale: float | None) -> RobotConfig:
-    """The shipped (calibrated) robot, or the same robot at another speed scale."""
+def robot_for(changes: Mapping[str, float]) -> RobotConfig:
+    """The shipped (calibrated) robot with the given `RobotConfig` fields changed (checked)."""
     robot = default_robot()
-    if speed_scale is None:
+    if not changes:
         return robot
-    if not speed_scale > 0.0 or math.isinf(speed_scale):
-        raise ConfigError(f"Expected `speed_scale` > 0, actually: {speed_scale}")
-    return robot.model_copy(update={"speed_scale": speed_scale})
+    try:
+        return RobotConfig(**{**robot.model_dump(), **changes})
+    except ValidationError as error:
+        fields = ", ".join(f"`{item['loc'][0]}`: {item['msg']}" for item in error.errors() if item["loc"])
+        raise ConfigError(f"Expected a valid robot override, actually: {fields}") from None
 
 
 def world_for(world: World, gps_scale: float | None) -> World | ScaledGpsWorld:

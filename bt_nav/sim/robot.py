@@ -8,10 +8,11 @@ function works on arrays over robots, so one robot and a batch of thousands shar
 Description:
     Each side's pulse is ``throttle ± steering_mix × steering`` offset from 1500 µs; a side's wheel
     speed follows the controller's piecewise-linear curve, with a dead-band around neutral, times
-    `RobotConfig.speed_scale` (the one parameter calibrated on the simulated course time,
+    `RobotConfig.speed_scale` (calibrated on the simulated road-following course time,
     `bt-nav experiment calibrate`). Forward speed is the mean of the sides, yaw rate their difference
     over the track width. The ground then keeps only a fraction of that speed
-    (`TerrainClassModel.speed_factor`: turf and mulch drag on small wheels), caps it
+    (`TerrainClassModel.speed_factor`: turf and mulch drag on small wheels; every surface's loss times
+    `RobotConfig.surface_loss_scale`, calibrated on the simulated shortcut course time), caps it
     (`max_speed_mps`), realises only part of the yaw rate (`turn_efficiency`: a skid-steer scrubs its
     wheels sideways to turn, which grass resists), and slows the robot on an up-slope. So speed and
     turn rate depend on both the pulse and the surface (docs/calibration.md tabulates them).
@@ -56,9 +57,10 @@ class RobotConfig(BaseModel):
     """Physical parameters of the simulated robot; defaults model the lab's Wild Thumper 6WD.
 
     The pulse-to-speed curve has an assumed shape ("slow", 1600 µs, about half of "fast", 1700 µs;
-    full throttle about 1.4 times fast) scaled by `speed_scale`, which is calibrated: the simulated
-    robot must drive the paper's Aldrich course in its 6:01 (`bt-nav experiment calibrate` writes the
-    value to ``bt_nav/worlds/robot.yaml``, which `default_robot` reads).
+    full throttle about 1.4 times fast) scaled by `speed_scale`; `surface_loss_scale` scales how much
+    speed the unpaved surfaces cost. Both are calibrated: the simulated robot must drive the paper's
+    Aldrich courses in their 6:40 (road following, on paving) and 6:01 (with shortcuts) (`bt-nav
+    experiment calibrate` writes the values to ``bt_nav/worlds/robot.yaml``, which `default_robot` reads).
     """
 
     model_config = ConfigDict(extra="forbid", frozen=True)
@@ -91,8 +93,15 @@ class RobotConfig(BaseModel):
     speed_scale: float = Field(
         1.0,
         gt=0.0,
-        description="Factor on `pulse_speeds_mps`: the robot's effective speed, calibrated on the "
-        "paper's Aldrich course time (robot.yaml).",
+        description="Factor on `pulse_speeds_mps`: the robot's effective speed on paving, calibrated on "
+        "the paper's Aldrich road-following course time (robot.yaml).",
+    )
+    surface_loss_scale: float = Field(
+        1.0,
+        ge=0.0,
+        description="Factor on the share of the paved speed each surface loses (1 - `speed_factor`), "
+        "keeping the surfaces' assumed ratios; calibrated on the paper's Aldrich shortcut course time "
+        "(robot.yaml).",
     )
     steering_mix: float = Field(
         0.5,
@@ -172,16 +181,27 @@ class TerrainTable:
     speed_factor: FloatArray
 
     @classmethod
-    def from_classes(cls, classes: tuple[TerrainClassModel, ...]) -> TerrainTable:
-        """Tabulate a world's terrain classes (index = terrain id)."""
+    def from_classes(cls, classes: tuple[TerrainClassModel, ...], loss_scale: float = 1.0) -> TerrainTable:
+        """Tabulate a world's terrain classes (index = terrain id), each speed loss times `loss_scale`.
+
+        `loss_scale` is `RobotConfig.surface_loss_scale`: a kept speed ``f`` becomes
+        ``1 - loss_scale (1 - f)``.
+        """
         if not classes:
             raise ConfigError("Expected at least one terrain class, actually: none")
+        kept = 1.0 - loss_scale * (1.0 - np.array([c.speed_factor for c in classes], dtype=float))
+        if np.any(kept <= 0.0):
+            stopped = ", ".join(c.name for c, k in zip(classes, kept, strict=True) if k <= 0.0)
+            raise ConfigError(
+                "Expected `surface_loss_scale` to leave every surface some speed, actually: "
+                f"{loss_scale} stops the robot on {stopped}"
+            )
         return cls(
             rolling_resistance=np.array([c.rolling_resistance for c in classes], dtype=float),
             max_speed_mps=np.array([c.max_speed_mps for c in classes], dtype=float),
             turn_efficiency=np.array([c.turn_efficiency for c in classes], dtype=float),
             slip=np.array([c.slip for c in classes], dtype=float),
-            speed_factor=np.array([c.speed_factor for c in classes], dtype=float),
+            speed_factor=kept,
         )
 
 

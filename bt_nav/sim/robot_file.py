@@ -1,8 +1,10 @@
 """The robot's data file (``bt_nav/worlds/robot.yaml``): the calibrated robot parameters, read and written.
 
-The file holds the `RobotConfig` fields that `bt-nav experiment calibrate` fits (the speed scale) with a
-comment that says how they were fitted; every other field keeps its documented default. The simulator
-uses `default_robot` whenever no robot is given, so the shipped file is what every trial drives with.
+The file holds the `RobotConfig` fields that `bt-nav experiment calibrate` fits (the paved speed scale and
+the surfaces' loss scale) with a comment that says how they were fitted; every other field keeps its
+documented default. The simulator uses `default_robot` whenever no robot is given, so the shipped file is
+what every trial drives with; ``robot_paper_spacing.yaml`` beside it holds the calibration on the
+paper-spacing routes, which `bt-nav experiment paper --routes paper` uses.
 """
 
 from __future__ import annotations
@@ -18,10 +20,12 @@ from pydantic import ValidationError
 from bt_nav.errors import ConfigError, LocatedProblem, SourceLocation, WorldLoadError
 from bt_nav.sim.robot import RobotConfig
 
+DEFAULT_ROBOT_FILE = "robot.yaml"
 
-def robot_file() -> Path:
-    """The shipped robot data file."""
-    return Path(str(resources.files("bt_nav") / "worlds" / "robot.yaml"))
+
+def robot_file(name: str = DEFAULT_ROBOT_FILE) -> Path:
+    """A shipped robot data file (by default the one every trial drives with)."""
+    return Path(str(resources.files("bt_nav") / "worlds" / name))
 
 
 def load_robot_config(path: Path) -> RobotConfig:

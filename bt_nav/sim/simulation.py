@@ -355,7 +355,7 @@ class BatchSimulation:
         self.robot = robot if robot is not None else default_robot()
         self.sensors = sensors if sensors is not None else SensorsConfig()
         self.seeds = tuple(int(s) for s in seeds)
-        self._table = _terrain_table(world)
+        self._table = _terrain_table(world, self.robot)
         self._circles, self._segments = _obstacles(world)
         self._declination_deg = declination_deg(world.frame.lat0_deg, world.frame.lon0_deg, world.date)
         self._streams = _Streams.from_seeds(self.seeds)
@@ -669,8 +669,8 @@ def _route_name(world: WorldModel, route_name: str | None) -> str:
     return name
 
 
-def _terrain_table(world: WorldModel) -> kinematics.TerrainTable:
-    return kinematics.TerrainTable.from_classes(tuple(world.terrain_classes))
+def _terrain_table(world: WorldModel, robot: RobotConfig) -> kinematics.TerrainTable:
+    return kinematics.TerrainTable.from_classes(tuple(world.terrain_classes), robot.surface_loss_scale)
 
 
 class CameraModel(Protocol):
