@@ -92,7 +92,7 @@ def calibrate(
     trees: TreesOption = Path("trees"),
     tolerance: Annotated[
         float, typer.Option(min=1e-6, help="Stop when each fitted parameter is known to within this.")
-    ] = 5e-3,
+    ] = 1e-2,
     routes: RoutesOption = "lab",
 ) -> None:
     """Fit the paved speed (road following's 6:40) and the surfaces' speed loss (the shortcut runs' 6:01)."""

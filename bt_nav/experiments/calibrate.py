@@ -10,8 +10,8 @@ time: each parameter is found by running the simulated protocol itself. Two numb
   assumed ratios), on the shortcut course (it crosses the lawns, mulch and the bowl's banks).
 
 They are solved in turn (Gauss-Seidel): speed on the road course at the current loss scale, then the loss
-scale on the shortcut course at that speed, until the road course still meets its time at the new loss
-scale. Each solve brackets the root with secant steps and finishes with Brent's method
+scale on the shortcut course at that speed, until the road course's 95 % interval at the new loss scale
+still covers its target. Each solve brackets the root with secant steps and finishes with Brent's method
 (`scipy.optimize.brentq`) over a fixed seed set (the same seeds at every evaluation, so the curve is
 smooth enough to solve). The fitted values go to the robot data file of the route set with how they were
 made. Nothing else is fitted: skip counts, shortcut shares, skip places, skip times, waypoints reached
@@ -49,14 +49,13 @@ START = {"speed_scale": 1.0, "surface_loss_scale": 1.0}
 reproduces the fit."""
 FAST_OFFSET_US = 200.0
 """The "fast" throttle pulse (1700 µs) as an offset from neutral."""
-SCALE_TOLERANCE = 5e-3
-"""Brent's method stops when a parameter is known to within this: 0.5 % of a scale moves a course time
-by about 2 s, a quarter of its 95 % interval over 10 seeds."""
-MATCH = 0.015
-"""The road course counts as still met at the new loss scale within this share of its target."""
+SCALE_TOLERANCE = 1e-2
+"""Brent's method stops when a parameter is known to within this: 1 % of a scale moves a course time
+by about 4 s, under half its 95 % interval over 10 seeds."""
 MAX_ROUNDS = 4
 FIRST_STEP = 1.1
-"""The first bracketing step from a start, as a factor (secant steps follow)."""
+"""The first bracketing step of a rising course time, as a factor (secant steps follow); a falling one
+(speed) steps to the speed its time predicts, time being about inversely proportional to speed."""
 MAX_STEP = 1.5
 """The largest bracketing step, as a factor."""
 
@@ -133,11 +132,16 @@ def fit_scale(
         return sign * (course_time_s(x) - target_s)
 
     x0, g0 = start, gap(start)
+    if g0 == 0.0:
+        return start
     factor = FIRST_STEP
-    x1 = x0 / factor if g0 > 0.0 else x0 * factor
+    if rising:
+        x1 = x0 / factor if g0 > 0.0 else x0 * factor
+    else:  # time ~ 1 / speed: step to the speed that would meet the target
+        x1 = x0 * float(np.clip(course_time_s(x0) / target_s, 1.0 / MAX_STEP, MAX_STEP))
     while start / 16.0 <= x1 <= start * 16.0:
         g1 = gap(x1)
-        if g0 == 0.0 or g1 == 0.0 or (g0 > 0.0) != (g1 > 0.0):
+        if g1 == 0.0 or (g0 > 0.0) != (g1 > 0.0):
             low, high = sorted((x0, x1))
             return float(brentq(gap, low, high, xtol=tolerance))
         factor = min(factor * FIRST_STEP, MAX_STEP)
@@ -228,7 +232,7 @@ def fit_courses(
         values["speed_scale"] = evaluator.solve(ROAD_COURSE, values, tolerance)
         values["surface_loss_scale"] = evaluator.solve(SHORTCUT_COURSE, values, tolerance)
         road = evaluator.time(ROAD_COURSE.condition, values)
-        if abs(road.mean - ROAD_COURSE.target_s) <= MATCH * ROAD_COURSE.target_s:
+        if road.covers(ROAD_COURSE.target_s):  # the loss scale left the road course met, within its CI
             break
     else:
         raise BtNavError(f"the course times did not settle in {MAX_ROUNDS} rounds: road {road.mean:.1f} s")
