@@ -13,7 +13,7 @@ import pytest
 from bt_nav.errors import ConfigError
 from bt_nav.experiments.figures import skip_time_histograms, waypoint_skip_rates
 from bt_nav.experiments.stats import Estimate, ratio_ci
-from bt_nav.experiments.sweep import band, plot_sweep
+from bt_nav.experiments.sweep import band, plot_sweep, write_sweep_csv
 from bt_nav.figure_style import FigureOutput
 from bt_nav.patience import PatienceModel
 
@@ -36,6 +36,16 @@ def test_sweep_bands_never_go_below_zero_or_above_the_waypoint_count() -> None:
     low, high = band("course_time_s", [_estimate(900.0, -5.0, 2000.0)], 4)
     assert low.tolist() == [0.0] and high.tolist() == [2000.0]
     assert math.isnan(band("skips", [_estimate(math.nan, math.nan, math.nan)], 4)[0][0])
+
+
+def test_sweep_csv_holds_the_unrounded_bands_the_figure_draws(tmp_path: Path) -> None:
+    summary = _summary((), _estimate(0.123456789, -0.2, 1.2))
+    summary.completion_rate = _estimate(1.0, 0.5, 1.0)
+    path = write_sweep_csv(tmp_path / "sweep.csv", "speed_scale", (0.8765432,), [summary])  # type: ignore[list-item]
+    header, row = (line.split(",") for line in path.read_text().splitlines())
+    cells = dict(zip(header, row, strict=True))
+    assert cells["speed_scale"] == "0.8765432" and cells["skips_mean"] == "0.123456789"
+    assert cells["skips_low"] == "0.0" and cells["energy_j_low"] == "0.0" and cells["reached_high"] == "4.0"
 
 
 @pytest.mark.parametrize("kind", ["svg", "pdf", "png"])
