@@ -68,7 +68,10 @@ def test_the_shipped_robot_file_sets_the_default_robot() -> None:
     shipped = load_robot_config(robot_file())
     assert default_robot() == shipped
     assert shipped.speed_scale != RobotConfig().speed_scale  # calibrated, not the class default
-    assert "bt-nav experiment calibrate" in robot_file().read_text()
+    assert shipped.surface_loss_scale != RobotConfig().surface_loss_scale
+    text = robot_file().read_text()
+    assert "bt-nav experiment calibrate --seeds 10 --routes lab" in text
+    assert "400 s for speed_scale" in text and "361 s for surface_loss_scale" in text
 
 
 def test_a_robot_file_round_trips_and_bad_values_are_located(tmp_path: Path) -> None:
@@ -91,14 +94,14 @@ def test_calibrate_on_a_tiny_budget_writes_a_robot_file_that_loads(tmp_path: Pat
     app = typer.Typer()
     register(app)
     out = tmp_path / "robot.yaml"
-    args = ["experiment", "calibrate", "--seeds", "1", "--workers", "1", "--tolerance", "0.05"]
+    args = ["experiment", "calibrate", "--seeds", "2", "--workers", "1", "--tolerance", "0.05"]
     args += ["--out", str(out), "--trees", str(TREES)]
     result = CliRunner().invoke(app, args)
     assert result.exit_code == 0, result.output
     fitted = load_robot_config(out)
     assert 0.3 < fitted.speed_scale < 3.0 and 0.0 <= fitted.surface_loss_scale < 2.2
     text = out.read_text()
-    assert "bt-nav experiment calibrate --seeds 1 --routes lab --tolerance 0.05" in text
+    assert "bt-nav experiment calibrate --seeds 2 --routes lab --tolerance 0.05" in text
     assert "400 s for speed_scale" in text and "361 s for surface_loss_scale" in text
     assert f"speed_scale {fitted.speed_scale}" in result.output
 

@@ -7,11 +7,14 @@ from pathlib import Path
 import pytest
 
 from bt_nav.errors import ConfigError
+from bt_nav.experiments import protocol
 from bt_nav.experiments.protocol import (
     ALDRICH_HIGH,
     ENCINITAS_LOW,
+    ROBOT_FILES,
     Overrides,
     expand,
+    on_routes,
     route_variant,
 )
 from bt_nav.experiments.runner import plan_for, run_trials
@@ -19,7 +22,7 @@ from bt_nav.experiments.sensitivity import Point, plot, write_csv
 from bt_nav.experiments.stats import Estimate
 from bt_nav.experiments.sweep import sweep_specs
 from bt_nav.experiments.variants import robot_for
-from bt_nav.sim.robot_file import default_robot
+from bt_nav.sim.robot_file import default_robot, write_robot_file
 
 TREES = Path(__file__).resolve().parents[1] / "trees"
 
@@ -47,6 +50,20 @@ def test_a_robot_override_changes_only_the_fields_it_names() -> None:
         robot_for({"speed_scale": 0.0})
     with pytest.raises(ConfigError, match="surface_loss_scale"):
         robot_for({"surface_loss_scale": -0.1})
+
+
+def test_the_paper_routes_drive_the_robot_calibrated_on_them(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setattr(protocol, "robot_file", lambda name: tmp_path / name)
+    assert on_routes("lab") == Overrides()
+    with pytest.raises(ConfigError, match="experiment calibrate --routes paper"):
+        on_routes("paper")
+    calibrated = {"speed_scale": 0.9, "surface_loss_scale": 0.4}
+    write_robot_file(tmp_path / ROBOT_FILES["paper"], calibrated, "made by a test")
+    paper = on_routes("paper", Overrides(time_limit_s=30.0))
+    assert paper.time_limit_s == 30.0 and paper.route_variant == "paper_spacing"
+    assert paper.robot_changes == calibrated
 
 
 def test_a_slower_robot_drives_less_far_in_the_same_time() -> None:

@@ -18,11 +18,13 @@ TREES = Path(__file__).resolve().parents[1] / "trees"
 SHORT_PROTOCOL = Overrides(time_limit_s=300.0)
 """One repetition of every condition (17 trials, road following included), 300 clock seconds each:
 long enough for arrivals, a skip and a shortcut over passed waypoints."""
-PINNED_SHA256 = "70ca75980587fb8f251c783efae7365b20e8b8551f7a047dbfb4b2ee2d7687cb"
-"""Re-pinned with the simulator's difficulty model (issue 14: per-surface speed, GPS zones derived from
-the park geometry, the calibrated speed scale) and the new camera and segmenter (issue 19: the road-
-following trial sees other frames), which change trials by design. Before them, the speed work was
-checked against this test: it kept trials bit for bit."""
+PINNED_SHA256 = "d4114bf9470d857b41ae4156609d47a57c45a6a81e6d5d5b34a9ea190581cbac"
+"""Re-pinned with the calibration closed on both Aldrich course times (issue 14 item 2: robot.yaml's
+speed_scale 0.8323 and the new surface_loss_scale 0.1496, fitted by `bt-nav experiment calibrate`),
+which change every trial's speeds by design; the code change alone (loss scale 1) kept the previous
+digest. Before that: the simulator's difficulty model (per-surface speed, GPS zones derived from the
+park geometry) and the new camera and segmenter (issue 19) changed trials by design; the speed work was
+checked against this test and kept trials bit for bit."""
 
 
 def test_short_protocol_writes_the_pinned_trials_csv(tmp_path: Path) -> None:

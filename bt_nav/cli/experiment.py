@@ -78,7 +78,7 @@ def calibrate(
     seeds: Annotated[
         int,
         typer.Option(
-            min=1, help="Road-following trials, and sets of the 4 Aldrich high-5-HT trials, per evaluation."
+            min=2, help="Road-following trials, and sets of the 4 Aldrich high-5-HT trials, per evaluation."
         ),
     ] = 10,
     workers: WorkersOption = None,

@@ -118,10 +118,11 @@ def fit_scale(
 ) -> float:
     """The parameter at which `course_time_s` meets `target_s` (falling with it unless `rising`).
 
-    Brackets the root from `start`: a first step of `FIRST_STEP`, then secant steps overshooting by a
-    tenth; where the secant points the wrong way or too far (a seed set's curve has small steps and flat
-    stretches) the step grows by `FIRST_STEP` each time instead, never more than `MAX_STEP`. Then solves
-    with Brent's method to within `tolerance`.
+    Brackets the root from `start`: a first step of `FIRST_STEP` (for a falling time, to the value that
+    time ~ 1 / parameter predicts), then secant steps overshooting by a tenth; where the secant points
+    the wrong way or too far (a seed set's curve has small steps and flat stretches) the step grows by
+    `FIRST_STEP` each time instead, never more than `MAX_STEP`. Then solves with Brent's method to
+    within `tolerance`.
 
     Raises:
         BtNavError: No bracket within a factor of 16 of `start`.
@@ -162,8 +163,8 @@ def simulated_course_time(
     seeds: int, workers: int | None, backend: Backend, trees: Path, routes: str
 ) -> CourseTime:
     """Course times from the simulator: `seeds` sets of the condition's trials on the route set."""
-    if seeds < 1:
-        raise ConfigError(f"Expected `seeds` >= 1, actually: {seeds}")
+    if seeds < 2:  # the rounds stop on the road course's interval, which needs two trials
+        raise ConfigError(f"Expected `seeds` >= 2, actually: {seeds}")
     variant = route_variant(routes)
 
     def course_time(condition: Condition, values: dict[str, float]) -> Estimate:
@@ -255,7 +256,7 @@ def calibrate(
     """Fit both scales on `seeds` road-following trials and `seeds` sets of 4 shortcut trials per evaluation.
 
     Raises:
-        ConfigError: `seeds` below 1 or an unknown route set.
+        ConfigError: `seeds` below 2 or an unknown route set.
         BtNavError: No root, or the rounds do not settle within `MAX_ROUNDS`.
     """
     course_time = simulated_course_time(seeds, workers, backend, trees, routes)

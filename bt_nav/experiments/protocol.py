@@ -155,7 +155,13 @@ def on_routes(routes: str, base: Overrides | None = None) -> Overrides:
     changes = dataclasses.replace(base or Overrides(), route_variant=route_variant(routes))
     if ROBOT_FILES[routes] == DEFAULT_ROBOT_FILE:
         return changes
-    robot = load_robot_config(robot_file(ROBOT_FILES[routes]))
+    path = robot_file(ROBOT_FILES[routes])
+    if not path.is_file():
+        raise ConfigError(
+            f"Expected a robot calibrated on the {routes} routes, actually: '{path}' does not exist; "
+            f"`bt-nav experiment calibrate --routes {routes}` writes it"
+        )
+    robot = load_robot_config(path)
     return dataclasses.replace(
         changes, speed_scale=robot.speed_scale, surface_loss_scale=robot.surface_loss_scale
     )
