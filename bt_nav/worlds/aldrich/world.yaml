@@ -19,7 +19,8 @@ margin_m: 15.0               # background terrain beyond the outermost feature
 
 default_terrain: grass       # lawns between the paths
 
-# Terrain classes: same surfaces and sources as encinitas/world.yaml.
+# Terrain classes: same surfaces and sources as encinitas/world.yaml (speed_factor's loss is scaled by
+# the robot's calibrated surface_loss_scale, bt_nav/worlds/robot.yaml).
 terrain_classes:
   sidewalk:
     rolling_resistance: 0.015  # rubber tyres on concrete: 0.010-0.020 (Gillespie 1992)

@@ -22,7 +22,9 @@ default_terrain: grass       # the park is mostly mown turf between its paths
 # Terrain classes. rolling_resistance: dimensionless coefficient Crr (force = Crr * m * g).
 # max_speed_mps: top speed the robot reaches on the surface. turn_efficiency: fraction of the
 # commanded yaw rate a skid-steer base achieves (lateral wheel scrub resists turning more on soft
-# ground). slip: longitudinal wheel slip, fraction of wheel speed lost.
+# ground). slip: longitudinal wheel slip, fraction of wheel speed lost. speed_factor: fraction of
+# the paved speed kept (assumed); the robot's calibrated surface_loss_scale (bt_nav/worlds/robot.yaml)
+# multiplies each surface's loss 1 - speed_factor, keeping their ratios (docs/calibration.md).
 terrain_classes:
   sidewalk:
     rolling_resistance: 0.015  # rubber tyres on concrete: 0.010-0.020 (Gillespie, Fundamentals of Vehicle Dynamics, 1992)
