@@ -18,13 +18,15 @@ TREES = Path(__file__).resolve().parents[1] / "trees"
 SHORT_PROTOCOL = Overrides(time_limit_s=300.0)
 """One repetition of every condition (17 trials, road following included), 300 clock seconds each:
 long enough for arrivals, a skip and a shortcut over passed waypoints."""
-PINNED_SHA256 = "ad1b2de6c7c2172282b22a4bfe04e7b9adc65275ed0bfaa92d4d8a98dea1303b"
-"""Re-pinned with the simulator's difficulty model (issue 14: per-surface speed, GPS zones derived from
-the park geometry, the calibrated speed scale) and the new camera and segmenter (issue 19: the road-
-following trial sees other frames), which change trials by design. Before them, the speed work was
-checked against this test: it kept trials bit for bit. Re-pinned again for issue 19.2: the road-
-following trial drives the re-trained `dqn.pt` (it sees the bearing to the waypoint, learned with route
-progress) and breaks ties with the turn table of the `fast` pulse it drives at."""
+PINNED_SHA256 = "bff7076d7bf19c616787213604c713870b6dafd73b0641a4fb60eb562f4c4f9f"
+"""Re-pinned with the calibration closed on both Aldrich course times (issue 14 item 2: robot.yaml's
+speed_scale and the new surface_loss_scale, fitted by `bt-nav experiment calibrate`), which change
+every trial's speeds by design (the code change alone, loss scale 1, kept the previous digest), and
+with the road-following trial driving the re-trained `dqn.pt` (issue 19.2: it learned with route
+progress and breaks ties with the turn table of the `fast` pulse it drives at). Before those: the
+simulator's difficulty model (per-surface speed, GPS zones derived from the park geometry) and the new
+camera and segmenter (issue 19) changed trials by design; the speed work (lockstep batches, one
+kinematics, lazy camera frames) was checked against this test and kept trials bit for bit."""
 
 
 def test_short_protocol_writes_the_pinned_trials_csv(tmp_path: Path) -> None:

@@ -162,7 +162,8 @@ def _batch_key(trial: _Trial) -> Hashable:
     """Trials with equal keys share a batch: same world, route, robot, GPS scale and control period."""
     changes, plan = trial.spec.overrides, trial.plan
     alone = trial.spec if trial.camera else None
-    return plan.world, plan.route_name, changes.gps_scale, changes.speed_scale, plan.rate_hz, alone
+    robot = tuple(sorted(changes.robot_changes.items()))
+    return plan.world, plan.route_name, changes.gps_scale, robot, plan.rate_hz, alone
 
 
 def _run_batch(group: Sequence[_Trial], done: Done) -> None:
@@ -179,7 +180,7 @@ def _run_batch(group: Sequence[_Trial], done: Done) -> None:
     batch = batches.BatchSimulation(
         world_for(world, changes.gps_scale),
         first.route_name,
-        robot_for(changes.speed_scale),
+        robot_for(changes.robot_changes),
         seeds=[trial.plan.seed for trial in group],
     )
     for index, trial in enumerate(group):

@@ -74,7 +74,7 @@ def chunks(specs: Sequence[TrialSpec], workers: int) -> list[list[TrialSpec]]:
     groups: dict[tuple[object, ...], list[TrialSpec]] = {}
     for spec in specs:
         o = spec.overrides
-        key = (spec.world, o.gps_scale, o.speed_scale, o.rate_hz, o.route_variant)
+        key = (spec.world, o.gps_scale, tuple(sorted(o.robot_changes.items())), o.rate_hz, o.route_variant)
         groups.setdefault(key, []).append(spec)
     jobs: list[list[TrialSpec]] = []
     for group in groups.values():

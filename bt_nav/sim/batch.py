@@ -110,7 +110,7 @@ class BatchSimulation:
         self.robot = robot if robot is not None else default_robot()
         self.sensors = sensors if sensors is not None else SensorsConfig()
         self.seeds = tuple(int(s) for s in seeds)
-        self._table = _terrain_table(world)
+        self._table = _terrain_table(world, self.robot)
         circles, segments = world_obstacles(world)
         sonar_reach_m = sonar.reach_m(self.sensors.sonar) + REACH_SLACK_M
         self._near = NearObstacles(circles, segments, max(sonar_reach_m, self.robot.body_radius_m))
@@ -328,5 +328,5 @@ def _route_name(world: WorldModel, route_name: str | None) -> str:
     return name
 
 
-def _terrain_table(world: WorldModel) -> kinematics.TerrainTable:
-    return kinematics.TerrainTable.from_classes(tuple(world.terrain_classes))
+def _terrain_table(world: WorldModel, robot: RobotConfig) -> kinematics.TerrainTable:
+    return kinematics.TerrainTable.from_classes(tuple(world.terrain_classes), robot.surface_loss_scale)

@@ -12,9 +12,10 @@ class RobotConfig(BaseModel):
     """Physical parameters of the simulated robot; defaults model the lab's Wild Thumper 6WD.
 
     The pulse-to-speed curve has an assumed shape ("slow", 1600 µs, about half of "fast", 1700 µs;
-    full throttle about 1.4 times fast) scaled by `speed_scale`, which is calibrated: the simulated
-    robot must drive the paper's Aldrich course in its 6:01 (`bt-nav experiment calibrate` writes the
-    value to ``bt_nav/worlds/robot.yaml``, which `default_robot` reads).
+    full throttle about 1.4 times fast) scaled by `speed_scale`; `surface_loss_scale` scales how much
+    speed the unpaved surfaces cost. Both are calibrated: the simulated robot must drive the paper's
+    Aldrich courses in their 6:40 (road following, on paving) and 6:01 (with shortcuts) (`bt-nav
+    experiment calibrate` writes the values to ``bt_nav/worlds/robot.yaml``, which `default_robot` reads).
     """
 
     model_config = ConfigDict(extra="forbid", frozen=True)
@@ -47,8 +48,15 @@ class RobotConfig(BaseModel):
     speed_scale: float = Field(
         1.0,
         gt=0.0,
-        description="Factor on `pulse_speeds_mps`: the robot's effective speed, calibrated on the "
-        "paper's Aldrich course time (robot.yaml).",
+        description="Factor on `pulse_speeds_mps`: the robot's effective speed on paving, calibrated on "
+        "the paper's Aldrich road-following course time (robot.yaml).",
+    )
+    surface_loss_scale: float = Field(
+        1.0,
+        ge=0.0,
+        description="Factor on the share of the paved speed each surface loses (1 - `speed_factor`), "
+        "keeping the surfaces' assumed ratios; calibrated on the paper's Aldrich shortcut course time "
+        "(robot.yaml).",
     )
     steering_mix: float = Field(
         0.5,
