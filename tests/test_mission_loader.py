@@ -42,6 +42,7 @@ def write(folder: Path, name: str, text: str) -> Path:
 def test_shipped_missions_are_the_papers() -> None:
     assert [path.name for path in SHIPPED] == [
         "aldrich_high.yaml",
+        "aldrich_learning.yaml",  # road following learned online from scratch, as the paper trained it
         "aldrich_road_following.yaml",
         "encinitas_high.yaml",
         "encinitas_low.yaml",

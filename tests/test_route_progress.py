@@ -73,6 +73,6 @@ def test_the_default_turn_table_is_the_robot_models_at_the_fast_pulse() -> None:
     derived = action_turns_deg(config.steering_us, 1700, 1.0, load_world("aldrich"))
     assert config.action_turn_deg == derived and config.throttle_us == 1700
     slow = action_turns_deg(config.steering_us, 1600, 1.0, load_world("aldrich"))
-    assert slow[0] < -75.0 and derived[0] > -45.0  # the slow pulse turns about twice as far
+    assert slow[0] / derived[0] > 1.8  # the slow pulse turns about twice as far
     env = SidewalkFollowEnv(throttle_us=1600, include_bearing=False)
     assert dqn_config_for(env).action_turn_deg == slow and not dqn_config_for(env).bearing
