@@ -8,7 +8,8 @@ bootstrap 95 % confidence intervals, means with t intervals, and the road/shortc
 paired per-seed values with bootstrap intervals. The paper: road following took longer (6:40 vs
 6:01) and used less energy.
 
-Usage: ``python benchmarks/road_tradeoff.py [--seeds 20] [--first-seed 0] [--workers 1]``.
+Usage: ``python benchmarks/road_tradeoff.py [--seeds 20] [--first-seed 0] [--workers 1] [--missions road]``
+(the ratios need both missions; ``--missions road`` alone compares road-following checkpoints).
 """
 
 from __future__ import annotations
@@ -127,6 +128,8 @@ def report(runs: dict[str, list[Run]]) -> None:
                 f"mean {_fmt(mean_ci(array), digits)}"
             )
         print(f"  wall seconds per run: median {statistics.median(r.wall_s for r in rows):.1f}")
+    if set(runs) != set(MISSIONS):
+        return
     road, short = runs["road"], runs["shortcut"]
     both = [(a, b) for a, b in zip(road, short, strict=True) if a.complete and b.complete]
     print(
@@ -147,11 +150,14 @@ def main() -> None:
     parser.add_argument("--first-seed", type=int, default=0, help="First seed.")
     parser.add_argument("--time-limit-s", type=float, default=1800.0, help="Clock limit per mission, s.")
     parser.add_argument("--workers", type=int, default=1, help="Processes.")
+    parser.add_argument(
+        "--missions", nargs="+", choices=sorted(MISSIONS), default=list(MISSIONS), help="Missions to run."
+    )
     args = parser.parse_args()
     seeds = list(range(args.first_seed, args.first_seed + args.seeds))
     runs: dict[str, list[Run]] = {}
     with ProcessPoolExecutor(args.workers) as pool:
-        for kind in MISSIONS:
+        for kind in args.missions:
             jobs = [pool.submit(run_one, kind, seed, args.time_limit_s) for seed in seeds]
             runs[kind] = [job.result() for job in jobs]
     report(runs)
