@@ -79,10 +79,15 @@ def test_a_robot_file_round_trips_and_bad_values_are_located(tmp_path: Path) -> 
     assert path.read_text().startswith("# made by a test\n#\n# second line\n")
     assert load_robot_config(path).speed_scale == 0.9
     path.write_text("# comment\nspeed_scale: -1\n")
-    with pytest.raises(WorldLoadError, match=r"robot\.yaml:2:1: `speed_scale`"):
+    with pytest.raises(
+        WorldLoadError, match=r"robot\.yaml:2:14: 'speed_scale': Input should be greater than 0, actually: -1"
+    ):
         load_robot_config(path)
     path.write_text("speed_scale: 1.0\nwheels: 6\n")
-    with pytest.raises(WorldLoadError, match=r"robot\.yaml:2:1: `wheels`"):
+    with pytest.raises(WorldLoadError, match=r"robot\.yaml:2:1: unknown key 'wheels'"):
+        load_robot_config(path)
+    path.write_text("- 1\n")
+    with pytest.raises(WorldLoadError, match=r"robot\.yaml:1:1: expected a mapping"):
         load_robot_config(path)
     with pytest.raises(ConfigError, match="does not exist"):
         load_robot_config(tmp_path / "missing.yaml")

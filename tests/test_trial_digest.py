@@ -23,10 +23,11 @@ PINNED_SHA256 = "7815bde631a4543d6fcf7911a95ce18380a37002ac67318d7b17edba7877c0f
 speed_scale and the new surface_loss_scale, fitted by `bt-nav experiment calibrate`), which change
 every trial's speeds by design (the code change alone, loss scale 1, kept the previous digest), and
 with the road-following trial driving the re-trained `dqn.pt` (issue 19.2: it learned with route
-progress on the recalibrated robot and breaks ties with that robot's turn table at the `fast` pulse). Before those: the
-simulator's difficulty model (per-surface speed, GPS zones derived from the park geometry) and the new
-camera and segmenter (issue 19) changed trials by design; the speed work (lockstep batches, one
-kinematics, lazy camera frames) was checked against this test and kept trials bit for bit."""
+progress on the recalibrated robot and breaks ties with that robot's turn table at the `fast`
+pulse). Before those: the simulator's difficulty model (per-surface speed, GPS zones derived from
+the park geometry) and the new camera and segmenter (issue 19) changed trials by design; the speed
+work (lockstep batches, one kinematics, lazy camera frames) was checked against this test and kept
+trials bit for bit."""
 
 
 def test_short_protocol_writes_the_pinned_trials_csv(tmp_path: Path) -> None:

@@ -12,12 +12,12 @@ from __future__ import annotations
 from functools import lru_cache
 from importlib import resources
 from pathlib import Path
-from typing import Any
 
-import yaml
 from pydantic import ValidationError
 
-from bt_nav.errors import ConfigError, LocatedProblem, SourceLocation, WorldLoadError
+from bt_nav.errors import ConfigError, LocatedProblem, WorldLoadError
+from bt_nav.missions.located_validation import validate_located
+from bt_nav.missions.yaml_source import read_source
 from bt_nav.sim.robot import RobotConfig
 
 DEFAULT_ROBOT_FILE = "robot.yaml"
@@ -32,32 +32,20 @@ def load_robot_config(path: Path) -> RobotConfig:
     """The robot parameters of a data file: its fields over `RobotConfig`'s defaults.
 
     Raises:
-        ConfigError: The file is missing or is not a YAML mapping.
-        WorldLoadError: A field is unknown or out of range (``path:line:col: message``).
+        ConfigError: The file is missing.
+        WorldLoadError: Malformed YAML, not a mapping, or a field unknown or out of range, located
+            (``path:line:col: message``) by the reader mission and world files use.
     """
     if not path.is_file():
         raise ConfigError(f"Expected a robot data file, actually: '{path}' does not exist")
-    text = path.read_text(encoding="utf-8")
-    try:
-        node = yaml.compose(text, Loader=yaml.SafeLoader)
-        data: Any = yaml.safe_load(text)
-    except yaml.YAMLError as error:
-        raise ConfigError(f"{path}: not valid YAML: {error}") from None
-    if not isinstance(data, dict) or not isinstance(node, yaml.MappingNode):
-        raise ConfigError(f"{path}: Expected a mapping of robot parameters, actually: {type(data).__name__}")
-    marks = {key.value: key.start_mark for key, _ in node.value if isinstance(key, yaml.ScalarNode)}
-    try:
-        return RobotConfig(**data)
-    except ValidationError as error:
-        problems = []
-        for item in error.errors():
-            field = str(item["loc"][0]) if item["loc"] else ""
-            mark = marks.get(field)
-            line, column = (mark.line + 1, mark.column + 1) if mark else (1, 1)
-            problems.append(
-                LocatedProblem(SourceLocation(str(path), line, column), f"`{field}`: {item['msg']}")
-            )
-        raise WorldLoadError(problems) from None
+    doc = read_source(path, str(path), WorldLoadError)
+    if not isinstance(doc.data, dict):
+        raise WorldLoadError([LocatedProblem(doc.location(()), "expected a mapping of robot parameters")])
+    problems: list[LocatedProblem] = []
+    config = validate_located(RobotConfig, doc, problems)
+    if config is None:
+        raise WorldLoadError(problems)
+    return config
 
 
 @lru_cache(maxsize=1)
