@@ -87,7 +87,8 @@ def test_bad_options_exit_2_with_one_plain_line(tmp_path: Path) -> None:
 def test_a_run_killed_mid_mission_leaves_valid_logs(tmp_path: Path, sig: signal.Signals) -> None:
     out = tmp_path / "run"
     args = [*BT_NAV, "run", str(MISSION), "--speed", "20x", "--no-live", "--out", str(out)]
-    process = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, cwd=ROOT)
+    process = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, cwd=ROOT,
+                               preexec_fn=_default_sigint)  # fmt: skip
     events = out / "events.jsonl"
     try:
         _wait_for(lambda: events.exists() and events.read_text().count('"arrival"') >= 2, process)
@@ -107,6 +108,11 @@ def test_a_run_killed_mid_mission_leaves_valid_logs(tmp_path: Path, sig: signal.
         summary = json.loads((out / "summary.json").read_text())
         assert summary["reason"] == "interrupted" and summary["reached"] >= 2
         assert len((out / "summary.csv").read_text().splitlines()) == 1 + len(summary["waypoints"])
+
+
+def _default_sigint() -> None:
+    """Ctrl-C's default in the child even when this test runs in a background job (which ignores SIGINT)."""
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 def _wait_for(condition, process: subprocess.Popen[bytes], timeout_s: float = 60.0) -> None:
