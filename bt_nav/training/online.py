@@ -14,7 +14,6 @@ from __future__ import annotations
 import csv
 import dataclasses
 import math
-import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,6 +22,7 @@ import py_trees
 
 from bt_nav.behaviours.follow_sidewalk import FollowSidewalk
 from bt_nav.blackboard.events import Event
+from bt_nav.clock import WallClock
 from bt_nav.errors import ConfigError
 from bt_nav.missions.loader import Mission, load_mission
 from bt_nav.missions.schema import NodeSpec
@@ -173,15 +173,16 @@ def run_online_learning(
     learning = dataclasses.replace(learning, tree_spec=spec)
     route = Route.of_world(load_world(mission.world), mission.route_name)
     history: list[OnlineTrial] = []
+    wall = WallClock()
     for trial in range(1, trials + 1):
-        wall = time.perf_counter()
+        started_s = wall.now()
         plan = plan_trial(learning, resolve_settings(seed=seed + trial - 1, time_limit_s=trial_s))
         meter = RouteMeter(route)
         result = run_trial(plan, observers=(meter,))
         record = OnlineTrial(
             trial, plan.seed, agent.steps, agent.epsilon, agent.updates, meter.distance_m,
             meter.paved_m / meter.distance_m if meter.distance_m > 0 else 0.0,
-            meter.progress_m, meter.start_remaining_m or 0.0, result.complete, time.perf_counter() - wall,
+            meter.progress_m, meter.start_remaining_m or 0.0, result.complete, wall.now() - started_s,
         )  # fmt: skip
         history.append(record)
         if on_trial is not None:
