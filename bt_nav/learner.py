@@ -19,7 +19,7 @@ import py_trees
 from py_trees.common import Access
 
 from bt_nav.blackboard import keys
-from bt_nav.blackboard.events import Event, EventLog
+from bt_nav.blackboard.events import MISSION_END, Event, EventLog
 from bt_nav.policies.dqn import DQNAgent, FloatArray, Observation, footprint_on_road
 from bt_nav.policies.road import RoadReward
 
@@ -77,7 +77,7 @@ class OnlineLearner:
 
     def on_event(self, event: Event) -> None:
         """Write the weights when the mission ends (however it ends), if a checkpoint path was given."""
-        if event.name == "mission_end" and self.save_to is not None:
+        if event.name == MISSION_END and self.save_to is not None:
             self.agent.save(self.save_to)
 
     def on_step(self, step: object) -> None:

@@ -21,7 +21,7 @@ from py_trees.common import Access
 from bt_nav.behaviours.base import DeclaredKeys
 from bt_nav.blackboard import keys
 from bt_nav.blackboard.command import MotorCommand
-from bt_nav.blackboard.events import Event, EventLog
+from bt_nav.blackboard.events import MISSION_END, MISSION_START, Event, EventLog
 from bt_nav.blackboard.mission import MissionState, Waypoint, WaypointRecord
 from bt_nav.blackboard.sensors import Odometry, SensorSnapshot
 from bt_nav.clock import Clock
@@ -201,7 +201,7 @@ class ControlLoop:
     def _begin(self) -> None:
         self.tree.setup(clock=self.clock, streams=self.streams, add_observer=self.add_observer)
         self.driver.setup()
-        self._emit(self._start_s, "mission_start", waypoints=len(self.route), seed=self.streams.seed)
+        self._emit(self._start_s, MISSION_START, waypoints=len(self.route), seed=self.streams.seed)
 
     def add_observer(self, observer: LoopObserver) -> None:
         """Add an observer; behaviours get this as `setup(add_observer=...)` (online learning uses it)."""
@@ -212,7 +212,7 @@ class ControlLoop:
         self._shut_down()
         end_s = self.clock.now()
         fields = {"error": self._error} if self._error is not None else {}
-        self._emit(end_s, "mission_end", reason=reason, complete=mission.complete, **fields)
+        self._emit(end_s, MISSION_END, reason=reason, complete=mission.complete, **fields)
         return MissionResult(
             complete=mission.complete,
             reason=reason,

@@ -5,6 +5,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
+MISSION_START, MISSION_END = "mission_start", "mission_end"
+"""The names of the first and the last event of every mission (the control loop emits them)."""
+
 
 @dataclass(frozen=True, slots=True)
 class Event:

@@ -16,7 +16,7 @@ from typing import Any
 from rich.console import Console, RenderableType
 from rich.live import Live
 
-from bt_nav.blackboard.events import Event
+from bt_nav.blackboard.events import MISSION_END, MISSION_START, Event
 from bt_nav.clock import Clock, WallClock
 from bt_nav.runner import StepRecord
 from bt_nav.view.feed import EventFeed, render_event_line
@@ -24,10 +24,9 @@ from bt_nav.view.render import render_view
 from bt_nav.view.state import ViewSampler
 
 MISSION_EVENTS = frozenset(
-    {"mission_start", "arrival", "skip", "shortcut", "obstacle", "mission_complete", "mission_end"}
+    {MISSION_START, "arrival", "skip", "shortcut", "obstacle", "mission_complete", MISSION_END}
 )
 """Events that redraw the view at once; others (commands, patience draws) wait for the next redraw."""
-MISSION_END = "mission_end"
 _TIME_TOLERANCE_S = 1e-6  # clock times summed from 0.1 s periods drift by ~1e-15 s
 
 

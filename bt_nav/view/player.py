@@ -12,14 +12,13 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
-from bt_nav.blackboard.events import Event
+from bt_nav.blackboard.events import MISSION_END, MISSION_START, Event
 from bt_nav.clock import Clock
 from bt_nav.view.feed import EventFeed
 from bt_nav.view.keys import BACK, FORWARD, PAUSE, QUIT, KeyReader
 from bt_nav.view.render import closing_summary
 from bt_nav.view.state import ViewState
 
-MISSION_START, MISSION_END = "mission_start", "mission_end"
 MAX_REDRAW_HZ = 10.0
 """Most redraws per wall-clock second while playing."""
 
