@@ -70,7 +70,7 @@ def test_the_shipped_robot_file_sets_the_default_robot() -> None:
     assert shipped.speed_scale != RobotConfig().speed_scale  # calibrated, not the class default
     assert shipped.surface_loss_scale != RobotConfig().surface_loss_scale
     text = robot_file().read_text()
-    assert "bt-nav experiment calibrate --seeds 10 --routes lab" in text
+    assert "bt-nav experiment calibrate --seeds 20 --routes lab" in text
     assert "400 s for speed_scale" in text and "361 s for surface_loss_scale" in text
 
 

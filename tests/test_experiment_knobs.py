@@ -13,6 +13,7 @@ from bt_nav.experiments.protocol import (
     ENCINITAS_LOW,
     ROBOT_FILES,
     Overrides,
+    calibrated_on,
     expand,
     on_routes,
     route_variant,
@@ -64,6 +65,16 @@ def test_the_paper_routes_drive_the_robot_calibrated_on_them(
     paper = on_routes("paper", Overrides(time_limit_s=30.0))
     assert paper.time_limit_s == 30.0 and paper.route_variant == "paper_spacing"
     assert paper.robot_changes == calibrated
+
+
+def test_the_paper_routes_can_drive_a_robot_calibrated_on_the_lab_routes(tmp_path: Path) -> None:
+    lab = write_robot_file(tmp_path / "lab.yaml", {"speed_scale": 0.8, "surface_loss_scale": 0.3}, "a test")
+    changes = on_routes("paper", robot=lab)
+    assert changes.route_variant == "paper_spacing"
+    assert changes.robot_changes == {"speed_scale": 0.8, "surface_loss_scale": 0.3}
+    assert not calibrated_on("paper", lab) and calibrated_on("paper", None)
+    with pytest.raises(ConfigError, match="--robot"):
+        on_routes("paper", robot=tmp_path / "missing.yaml")
 
 
 def test_a_slower_robot_drives_less_far_in_the_same_time() -> None:

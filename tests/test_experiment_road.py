@@ -65,3 +65,15 @@ def test_the_report_shows_the_ratios_and_says_which_way_the_trade_off_goes() -> 
     finding = discussion(summaries, {}, comparison)
     assert "took longer" in finding and "used less energy" in finding
     assert "reached fewer waypoints per trial" in finding
+
+
+def test_a_robot_calibrated_on_other_routes_makes_the_course_times_predictions() -> None:
+    road, shortcut = _trials()
+    comparison = compare_road(road, shortcut)
+    summaries = {ALDRICH_ROAD.key: summarise(ALDRICH_ROAD.key, road)}
+    fitted_here = {row.metric: row.basis for row in report_rows(summaries, comparison)}
+    elsewhere = {row.metric: row.basis for row in report_rows(summaries, comparison, calibrated=False)}
+    assert fitted_here["course time (s)"].startswith("calibrated")
+    assert set(elsewhere.values()) == {"predicted"}
+    finding = discussion(summaries, {}, comparison, calibrated=False)
+    assert "not a check" not in finding and "paper 1.108, predicted" in finding

@@ -18,16 +18,14 @@ TREES = Path(__file__).resolve().parents[1] / "trees"
 SHORT_PROTOCOL = Overrides(time_limit_s=300.0)
 """One repetition of every condition (17 trials, road following included), 300 clock seconds each:
 long enough for arrivals, a skip and a shortcut over passed waypoints."""
-PINNED_SHA256 = "7815bde631a4543d6fcf7911a95ce18380a37002ac67318d7b17edba7877c0f1"
-"""Re-pinned with the calibration closed on both Aldrich course times (issue 14 item 2: robot.yaml's
-speed_scale and the new surface_loss_scale, fitted by `bt-nav experiment calibrate`), which change
-every trial's speeds by design (the code change alone, loss scale 1, kept the previous digest), and
-with the road-following trial driving the re-trained `dqn.pt` (issue 19.2: it learned with route
-progress on the recalibrated robot and breaks ties with that robot's turn table at the `fast`
-pulse). Before those: the simulator's difficulty model (per-surface speed, GPS zones derived from
-the park geometry) and the new camera and segmenter (issue 19) changed trials by design; the speed
-work (lockstep batches, one kinematics, lazy camera frames) was checked against this test and kept
-trials bit for bit."""
+PINNED_SHA256 = "fca492777037595dd531ded74a6dd30166905af278d3cf9eaed0b7738e4fb45e"
+"""Re-pinned with robot.yaml refitted on the shipped, re-trained `dqn.pt` (issue 14: `bt-nav experiment
+calibrate --seeds 20 --routes lab`, solved to a fixed point of both course times: speed_scale 0.877,
+surface_loss_scale 0.3548), which changes every trial's speeds by design. Before that: the first
+two-course calibration and the re-trained DQN (issue 19.2), the simulator's difficulty model
+(per-surface speed, GPS zones derived from the park geometry) and the new camera and segmenter
+(issue 19) changed trials by design; the speed work (lockstep batches, one kinematics, lazy camera
+frames) was checked against this test and kept trials bit for bit."""
 
 
 def test_short_protocol_writes_the_pinned_trials_csv(tmp_path: Path) -> None:

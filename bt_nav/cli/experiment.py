@@ -55,17 +55,25 @@ def paper(
     dpi: DpiOption = 150,
     resume: ResumeOption = False,
     routes: RoutesOption = "lab",
+    robot: Annotated[
+        Path | None,
+        typer.Option(
+            help="Robot data file to drive with (default: the one calibrated on --routes); a robot fitted "
+            "on other routes makes its course times predictions."
+        ),
+    ] = None,
 ) -> None:
     """Run the paper's protocol (Encinitas 6+6 trials, Aldrich 4, road following if present) over N seeds."""
     from bt_nav.experiments.paper import run_paper
-    from bt_nav.experiments.protocol import Overrides, on_routes
+    from bt_nav.experiments.protocol import Overrides, calibrated_on, on_routes
     from bt_nav.figure_style import FigureOutput
 
     figures = FigureOutput(figure_format, dpi)
-    changes = on_routes(routes, Overrides(time_limit_s=time_limit_s))
+    changes = on_routes(routes, Overrides(time_limit_s=time_limit_s), robot)
     result = run_paper(
-        seeds, out, workers, _backend(backend), trees, changes, figure_output=figures, resume=resume
-    )
+        seeds, out, workers, _backend(backend), trees, changes, figure_output=figures, resume=resume,
+        calibrated=calibrated_on(routes, robot),
+    )  # fmt: skip
     Console().print(
         f"{len(result.outcomes)} trials in {result.wall_s:.1f} s; report in {out / 'report.md'}",
         markup=False,

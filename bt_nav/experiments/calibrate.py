@@ -10,12 +10,13 @@ time: each parameter is found by running the simulated protocol itself. Two numb
   assumed ratios), on the shortcut course (it crosses the lawns, mulch and the bowl's banks).
 
 They are solved in turn (Gauss-Seidel): speed on the road course at the current loss scale, then the loss
-scale on the shortcut course at that speed, until the road course's 95 % interval at the new loss scale
-still covers its target. Each solve brackets the root with secant steps and finishes with Brent's method
-(`scipy.optimize.brentq`) over a fixed seed set (the same seeds at every evaluation, so the curve is
-smooth enough to solve). The fitted values go to the robot data file of the route set with how they were
-made. Nothing else is fitted: skip counts, shortcut shares, skip places, skip times, waypoints reached
-and energy stay predictions (docs/calibration.md); the road / shortcut time ratio follows from the two.
+scale on the shortcut course at that speed, until refitting the speed at the new loss scale moves it by no
+more than the tolerance (a fixed point of both solves). Each solve brackets the root with secant steps and
+finishes with Brent's method (`scipy.optimize.brentq`) over a fixed seed set (the same seeds at every
+evaluation, so the curve is smooth enough to solve). The fitted values go to the robot data file of the
+route set with how they were made. Nothing else is fitted: skip counts, shortcut shares, skip places, skip
+times, waypoints reached and energy stay predictions (docs/calibration.md); the road / shortcut time ratio
+follows from the two.
 """
 
 from __future__ import annotations
@@ -226,17 +227,18 @@ def fit_courses(
     """
     evaluator = _Evaluator(course_time, on_evaluation)
     values = dict(START)
+    values["speed_scale"] = evaluator.solve(ROAD_COURSE, values, tolerance)
     rounds = 0
-    road = Estimate(math.nan, math.nan, math.nan, 0, "t")
     while rounds < MAX_ROUNDS:
         rounds += 1
-        values["speed_scale"] = evaluator.solve(ROAD_COURSE, values, tolerance)
         values["surface_loss_scale"] = evaluator.solve(SHORTCUT_COURSE, values, tolerance)
-        road = evaluator.time(ROAD_COURSE.condition, values)
-        if road.covers(ROAD_COURSE.target_s):  # the loss scale left the road course met, within its CI
+        speed = evaluator.solve(ROAD_COURSE, values, tolerance)  # the road course at the new loss scale
+        settled = abs(speed - values["speed_scale"]) <= tolerance
+        values["speed_scale"] = speed
+        if settled:  # a fixed point: the loss scale that meets 6:01 leaves the speed that meets 6:40
             break
     else:
-        raise BtNavError(f"the course times did not settle in {MAX_ROUNDS} rounds: road {road.mean:.1f} s")
+        raise BtNavError(f"the speed scale did not settle in {MAX_ROUNDS} rounds: {values['speed_scale']}")
     fits = tuple(
         CourseFit(course, values[course.parameter], evaluator.time(course.condition, values))
         for course in (ROAD_COURSE, SHORTCUT_COURSE)

@@ -100,27 +100,33 @@ def _leg_finding(condition: Condition, summary: ConditionSummary) -> str:
     )
 
 
-def _aldrich_finding(summary: ConditionSummary) -> str:
+def _aldrich_finding(summary: ConditionSummary, calibrated: bool) -> str:
     share = summary.skip_share(ALDRICH_HARD_WAYPOINTS)
     shortcut = summary.shortcut_share
+    basis = (
+        "on which the surfaces' speed loss was calibrated, so it is not a check"
+        if calibrated
+        else "a prediction here: the robot was calibrated on other routes"
+    )
     return (
         f"- {ALDRICH_HIGH.title}: skips after {summary.skip_time_s.text()} s (paper: about 98 s); "
         f"{share:.0%} of the skips are at WP2-WP3 (predicted: the GPS zones follow the park's trees, "
         f"bowl and buildings, not the paper's skip places); {shortcut.text(2)} of the trials take a "
         f"shortcut (paper: all four). Course time {summary.course_time_s.text(0)} s vs the paper's 361 s "
-        "(6:01), on which the surfaces' speed loss was calibrated, so it is not a check."
+        f"(6:01), {basis}."
     )
 
 
-def _road_finding(versus: RoadComparison) -> str:
+def _road_finding(versus: RoadComparison, calibrated: bool) -> str:
     slower = "longer" if versus.time_ratio.mean > 1 else "shorter"
     energy = "less" if versus.energy_ratio.mean < 1 else "more"
     gap = versus.extra_waypoints.mean
     extra = "more" if gap > 0 else ("fewer" if gap < 0 else "as many")
     return (
         f"- {ALDRICH_ROAD.title}: on the same seeds as the shortcut runs it took {slower} "
-        f"({versus.time_ratio.text(3)} times the course time; paper 1.108, a consequence of the two "
-        f"calibrated course times, not a check) and used {energy} energy "
+        f"({versus.time_ratio.text(3)} times the course time; paper 1.108, "
+        f"{'a consequence of the two calibrated course times, not a check' if calibrated else 'predicted'}) "
+        f"and used {energy} energy "
         f"({versus.energy_ratio.text(3)} times; paper: less); {versus.every_waypoint.text(2)} of its trials "
         f"reached every waypoint against {versus.shortcut_every_waypoint.text(2)} of the shortcut runs: "
         f"it reached {extra} waypoints per trial (road - shortcut {versus.extra_waypoints.text(2)}; "
@@ -133,8 +139,12 @@ def discussion(
     model_means_s: Mapping[str, float],
     road: RoadComparison | None = None,
     rows: Sequence[ReportRow] = (),
+    calibrated: bool = True,
 ) -> str:
-    """The findings: predictions outside the paper's range first, then condition by condition."""
+    """The findings: predictions outside the paper's range first, then condition by condition.
+
+    `calibrated`: whether the robot was calibrated on the routes driven (see `report_rows`).
+    """
     lines = ["## Findings", ""]
     if rows:
         lines.append(range_finding(rows))
@@ -150,11 +160,11 @@ def discussion(
             if not summary.skips_per_set.mean.covers(PAPER_SKIPS_PER_SET[condition.key]):
                 lines.append(_leg_finding(condition, summary))
     if ALDRICH_HIGH.key in summaries:
-        lines.append(_aldrich_finding(summaries[ALDRICH_HIGH.key]))
+        lines.append(_aldrich_finding(summaries[ALDRICH_HIGH.key], calibrated))
     if ALDRICH_ROAD.key not in summaries:
         lines.append(f"- {ALDRICH_ROAD.title}: {NOT_AVAILABLE}: its mission file is not in the trees folder.")
     elif road is not None:
-        lines.append(_road_finding(road))
+        lines.append(_road_finding(road, calibrated))
     lines += ["", "## Why the simulation may differ from the paper", "", *_CAVEATS]
     return "\n".join(lines)
 

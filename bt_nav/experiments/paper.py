@@ -66,6 +66,7 @@ def run_paper(
     console: Console | None = None,
     figure_output: FigureOutput | None = None,
     resume: bool = False,
+    calibrated: bool = True,
 ) -> PaperRun:
     """Run the paper's protocol `seeds` times and write `trials.csv`, figures and `report.md` to `out`.
 
@@ -80,6 +81,8 @@ def run_paper(
         console: Where the table goes.
         figure_output: Format and dpi of the figures (default PNG at 150 dpi).
         resume: Keep the trials already in `out`'s outcome store and run only the rest.
+        calibrated: Whether the robot was calibrated on the routes driven (else its course times are
+            predictions too).
     """
     console = console or Console()
     present, missing = available_conditions(PAPER_CONDITIONS, trees)
@@ -96,7 +99,7 @@ def run_paper(
         if ALDRICH_ROAD.key in grouped and ALDRICH_HIGH.key in grouped
         else None
     )
-    rows = report_rows(summaries, road)
+    rows = report_rows(summaries, road, calibrated)
     print_table(rows, console)
     files = [write_trials_csv(out / "trials.csv", outcomes)]
     figures = [
@@ -115,9 +118,14 @@ def run_paper(
         else f"the {changes.route_variant} routes"
     )
     robot = robot_for(changes.robot_changes)
+    fitted_on = (
+        "calibrated on these routes' two Aldrich course times"
+        if calibrated
+        else "calibrated on other routes, so every row here is a prediction"
+    )
     header = (
         f"Routes: {routes}; robot: speed_scale {robot.speed_scale}, surface_loss_scale "
-        f"{robot.surface_loss_scale} (calibrated on these routes' two Aldrich course times). "
+        f"{robot.surface_loss_scale} ({fitted_on}). "
         f"{seeds} repetitions of each condition's set of trials, {len(outcomes)} trials in {wall_s:.0f} s "
         f"wall ({backend} backend, {workers or 'all'} workers, Python {platform.python_version()}). "
         "Intervals are 95%: Wilson for shares of trials, exact Poisson for skip counts, Student-t for "
@@ -126,7 +134,7 @@ def run_paper(
         "the issue's bar where it gives one."
     )
     model_means = {key: model_mean_quit_s(model) for key, model in models.items()}
-    findings = discussion(summaries, model_means, road, rows)
+    findings = discussion(summaries, model_means, road, rows, calibrated)
     files.append(write_markdown(out / "report.md", rows, summaries, header, findings, figures))
     return PaperRun(
         tuple(outcomes), summaries, tuple(rows), tuple(c.key for c in missing), wall_s, tuple(files + figures)

@@ -150,21 +150,34 @@ def route_variant(routes: str) -> str | None:
     return ROUTE_SETS[routes]
 
 
-def on_routes(routes: str, base: Overrides | None = None) -> Overrides:
-    """`base` driving the route set `routes`, with the robot calibrated on it (the default one: no change)."""
+def on_routes(routes: str, base: Overrides | None = None, robot: Path | None = None) -> Overrides:
+    """`base` driving the route set `routes` with the robot of data file `robot`.
+
+    `robot` None: the robot calibrated on those routes (for the lab routes, the default one: no change).
+
+    Raises:
+        ConfigError: An unknown route set, a missing robot file, or a robot file with bad values.
+    """
     changes = dataclasses.replace(base or Overrides(), route_variant=route_variant(routes))
-    if ROBOT_FILES[routes] == DEFAULT_ROBOT_FILE:
+    if robot is None and ROBOT_FILES[routes] == DEFAULT_ROBOT_FILE:
         return changes
-    path = robot_file(ROBOT_FILES[routes])
+    path = robot or robot_file(ROBOT_FILES[routes])
     if not path.is_file():
+        if robot is not None:
+            raise ConfigError(f"Expected `--robot` to be a robot data file, actually: no file '{path}'")
         raise ConfigError(
             f"Expected a robot calibrated on the {routes} routes, actually: '{path}' does not exist; "
-            f"`bt-nav experiment calibrate --routes {routes}` writes it"
+            f"`bt-nav experiment calibrate --routes {routes}` writes it, or name a robot file with `--robot`"
         )
-    robot = load_robot_config(path)
+    fitted = load_robot_config(path)
     return dataclasses.replace(
-        changes, speed_scale=robot.speed_scale, surface_loss_scale=robot.surface_loss_scale
+        changes, speed_scale=fitted.speed_scale, surface_loss_scale=fitted.surface_loss_scale
     )
+
+
+def calibrated_on(routes: str, robot: Path | None) -> bool:
+    """Whether robot data file `robot` (None: the route set's own) is the one calibrated on `routes`."""
+    return robot is None or robot.resolve() == robot_file(ROBOT_FILES[routes]).resolve()
 
 
 def trial_seed(seed_group: str, repetition: int, trial: int) -> int:

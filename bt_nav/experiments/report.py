@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from rich.console import Console
@@ -236,13 +236,15 @@ def _road_rows(summary: ConditionSummary | None, versus: RoadComparison | None) 
 
 
 def report_rows(
-    summaries: Mapping[str, ConditionSummary], road: RoadComparison | None = None
+    summaries: Mapping[str, ConditionSummary], road: RoadComparison | None = None, calibrated: bool = True
 ) -> list[ReportRow]:
     """The comparison rows for whatever conditions were run; road following says "not available" if absent.
 
     Args:
         summaries: Statistics per condition key.
         road: Road following against the shortcut runs of the same seeds, when both ran.
+        calibrated: Whether the robot was calibrated on the routes driven; if not (a robot fitted on
+            other routes), the course times it was fitted on are predictions here.
     """
     rows: list[ReportRow] = []
     for condition in (ENCINITAS_LOW, ENCINITAS_HIGH, ALDRICH_HIGH):
@@ -251,7 +253,9 @@ def report_rows(
     if ALDRICH_HIGH.key in summaries:
         rows.extend(_aldrich_rows(summaries[ALDRICH_HIGH.key]))
     rows.extend(_road_rows(summaries.get(ALDRICH_ROAD.key), road))
-    return rows
+    if calibrated:
+        return rows
+    return [row if row.basis == PREDICTED else replace(row, basis=PREDICTED) for row in rows]
 
 
 def _verdict(row: ReportRow) -> str:
