@@ -166,6 +166,8 @@ def discussion(
     elif road is not None:
         lines.append(_road_finding(road, calibrated))
     lines += ["", "## Why the simulation may differ from the paper", "", *_CAVEATS]
+    if not calibrated:
+        lines.append("- This run drives a robot fitted on other routes: on these routes no row was fitted.")
     return "\n".join(lines)
 
 
