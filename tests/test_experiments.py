@@ -130,7 +130,7 @@ def test_report_says_not_available_without_road_following(tmp_path: Path) -> Non
 def test_sweep_range_parser() -> None:
     values = parse_range("0:1:11")
     assert len(values) == 11 and values[0] == 0.0 and values[-1] == 1.0
-    assert values[3] == pytest.approx(0.3)
+    assert values[3] == 0.3 and repr(values[7]) == "0.7"  # what the user typed, in the CSV too
     assert parse_range("10,20") == (10.0, 20.0)
     for bad in ("0:1", "0:1:0", "a:b:c", ""):
         with pytest.raises(ConfigError):

@@ -49,7 +49,8 @@ _METRIC_LABELS = ("course time (s), complete trials", "waypoints reached", "skip
 def parse_range(text: str) -> tuple[float, ...]:
     """``start:stop:count`` -> `count` evenly spaced values from start to stop inclusive (``0:1:11``).
 
-    A plain number or a comma-separated list is taken as the values themselves.
+    The steps are rounded to 12 decimals, so ``0:1:11`` runs and records 0.3, not linspace's
+    0.30000000000000004. A plain number or a comma-separated list is taken as the values themselves.
 
     Raises:
         ConfigError: Malformed text, or a count below 1.
@@ -60,7 +61,7 @@ def parse_range(text: str) -> tuple[float, ...]:
             number = int(count)
             if number < 1:
                 raise ValueError
-            return tuple(float(v) for v in np.linspace(float(start), float(stop), number))
+            return tuple(round(float(v), 12) for v in np.linspace(float(start), float(stop), number))
         return tuple(float(part) for part in text.split(","))
     except ValueError:
         raise ConfigError(
