@@ -164,7 +164,7 @@ def simulated_course_time(
     seeds: int, workers: int | None, backend: Backend, trees: Path, routes: str
 ) -> CourseTime:
     """Course times from the simulator: `seeds` sets of the condition's trials on the route set."""
-    if seeds < 2:  # the rounds stop on the road course's interval, which needs two trials
+    if seeds < 2:  # each fitted course time is written with its 95 % interval, which needs two trials
         raise ConfigError(f"Expected `seeds` >= 2, actually: {seeds}")
     variant = route_variant(routes)
 
