@@ -122,10 +122,10 @@ def _road_finding(versus: RoadComparison, calibrated: bool) -> str:
     energy = "less" if versus.energy_ratio.mean < 1 else "more"
     gap = versus.extra_waypoints.mean
     extra = "more" if gap > 0 else ("fewer" if gap < 0 else "as many")
+    basis = "a consequence of the two calibrated course times, not a check" if calibrated else "predicted"
     return (
         f"- {ALDRICH_ROAD.title}: on the same seeds as the shortcut runs it took {slower} "
-        f"({versus.time_ratio.text(3)} times the course time; paper 1.108, "
-        f"{'a consequence of the two calibrated course times, not a check' if calibrated else 'predicted'}) "
+        f"({versus.time_ratio.text(3)} times the course time; paper 1.108, {basis}) "
         f"and used {energy} energy "
         f"({versus.energy_ratio.text(3)} times; paper: less); {versus.every_waypoint.text(2)} of its trials "
         f"reached every waypoint against {versus.shortcut_every_waypoint.text(2)} of the shortcut runs: "
