@@ -50,6 +50,20 @@ def test_the_initial_blocks_pooling_gives_what_torchs_max_pool_gives() -> None:
     assert torch.equal(pooled, torch.nn.functional.max_pool2d(frames, 2))
 
 
+def test_the_inference_copy_gives_the_networks_logits_and_leaves_it_trainable() -> None:
+    net = load_segmenter(shipped_model("segmenter.pt")).net
+    frames = torch.from_numpy(
+        np.random.default_rng(1).uniform(-0.5, 0.5, (2, 3, 120, 160)).astype(np.float32)
+    )
+    fast = segmentation.inference_network(net)
+    with torch.inference_mode():
+        expected, got = net(frames), fast(frames.contiguous(memory_format=torch.channels_last))
+    assert torch.allclose(got, expected, atol=1e-4)
+    norms = [m for m in fast.modules() if isinstance(m, torch.nn.BatchNorm2d | torch.nn.Dropout2d)]
+    assert len(norms) == 1  # the initial block's, which follows a concatenation, not a convolution
+    assert sum(isinstance(m, torch.nn.BatchNorm2d) for m in net.modules()) > 20  # the original is intact
+
+
 def test_frame_sides_must_be_divisible_by_8() -> None:
     with pytest.raises(ConfigError, match="divisible by 8"):
         SegmenterConfig(width=100, height=120)

@@ -12,6 +12,7 @@ from torch.nn import functional
 
 from bt_nav.policies.segmentation import (
     ColourThresholdSegmenter,
+    ENet,
     Image,
     Mask,
     RoadSegmenter,
@@ -63,8 +64,8 @@ def train_segmenter(
     """
     rng = np.random.default_rng(seed)
     torch.manual_seed(seed)
-    segmenter = RoadSegmenter(config)
-    net = segmenter.net
+    config = config or SegmenterConfig()
+    net = ENet(config)
     net.train()
     optimiser = torch.optim.Adam(net.parameters(), lr=learning_rate)
     schedule = torch.optim.lr_scheduler.OneCycleLR(optimiser, learning_rate, total_steps=max(iterations, 1))
@@ -82,8 +83,7 @@ def train_segmenter(
         schedule.step()
         if on_step is not None:
             on_step(SegmenterStep(iteration, float(loss.item())))
-    net.eval()
-    return segmenter
+    return RoadSegmenter(config, net)
 
 
 THRESHOLD_GRID = {
