@@ -112,3 +112,21 @@ def test_fails_with_no_target_left() -> None:
 def test_rejects_bad_parameters(params: dict[str, float]) -> None:
     with pytest.raises(ConfigError, match=next(iter(params))):
         GoToWaypoint(**params)  # type: ignore[arg-type]
+
+
+def test_the_target_is_located_once_per_fix_position(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A fix read again (no longer fresh, or held by the phone) reuses the geodesic solve."""
+    from bt_nav import geo
+    from bt_nav.behaviours import navigation
+    from bt_nav.blackboard.sensors import GpsFix
+
+    solves = []
+    solve = geo.distance_and_bearing
+    monkeypatch.setattr(navigation.geo, "distance_and_bearing", lambda *a: solves.append(a) or solve(*a))
+    tracker = navigation.TargetTracker()
+    lat, lon = offset(*ORIGIN, 180.0, 50.0)
+    first = tracker.locate(GpsFix(lat, lon, 3.0, 1.0, fresh=True), TARGET)
+    again = tracker.locate(GpsFix(lat, lon, 4.0, 2.0, fresh=False), TARGET)
+    assert len(solves) == 1 and again == first and first.distance_m == pytest.approx(50.0, abs=0.01)
+    moved = tracker.locate(GpsFix(*offset(*ORIGIN, 180.0, 40.0), 3.0, 3.0, fresh=True), TARGET)
+    assert len(solves) == 2 and moved.distance_m == pytest.approx(40.0, abs=0.01)

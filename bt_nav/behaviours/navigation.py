@@ -31,18 +31,19 @@ class TargetTracker:
     """Distance and bearing to the target, recomputed only when the fix or the target changes.
 
     The geodesic solve costs tens of microseconds; fixes come at about 1 Hz while the tree ticks at
-    10 Hz or more, so the result is cached per (fix, target).
+    10 Hz or more, so the result is cached per (fix position, target): a fix seen again (no longer
+    fresh, or held by the phone) reuses it.
     """
 
     def __init__(self) -> None:
-        self._key: tuple[GpsFix, Waypoint] | None = None
+        self._key: tuple[float, float, Waypoint] | None = None
         self._value = TargetFix(float("inf"), 0.0)
         self.lost_since_s: float | None = None
         """Clock time the sensors went stale (None while they are fresh), for sensor_lost / sensor_back."""
 
     def locate(self, fix: GpsFix, target: Waypoint) -> TargetFix:
         """Distance and bearing from `fix` to `target`."""
-        key = (fix, target)
+        key = (fix.lat_deg, fix.lon_deg, target)
         if key != self._key:
             distance, bearing = geo.distance_and_bearing(
                 fix.lat_deg, fix.lon_deg, target.lat_deg, target.lon_deg
