@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml constraints.txt Makefile
 install: $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/bt-nav run trees/encinitas_low.yaml --seed 6 --speed 20x
+	$(BIN)/bt-nav run trees/encinitas_low.yaml --seed 25 --speed 20x
 
 lint: $(STAMP)
 	$(BIN)/ruff check bt_nav tests benchmarks

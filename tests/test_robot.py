@@ -162,6 +162,15 @@ def test_robot_stops_at_an_obstacle_instead_of_passing_through() -> None:
     assert 0.0 < gap - QUIET.body_radius_m < 0.1
 
 
+def test_a_glancing_contact_slides_the_robot_past_the_obstacle() -> None:
+    """A trunk brushed by the flank (0.6 m off the path, under the 0.75 m of radii) drags it aside."""
+    sim = _batch(Pose(0.6, 20.0, 0.0))  # the tree at (0, 30), radius 0.5, just left of the path
+    _drive(sim, 30.0, FAST, NONE)
+    assert sim.state.north_m[0] > 35.0  # past the tree, not pressed against it
+    assert sim.state.east_m[0] >= 0.75 - 1e-9  # never through it
+    assert sim.state.distance_m[0] == pytest.approx(sim.state.north_m[0] - 20.0, abs=0.2)
+
+
 def test_slip_noise_makes_runs_differ_by_seed() -> None:
     world = FlatWorld(start=ON_SIDEWALK)
     sim = BatchSimulation(world, seeds=(1, 2))

@@ -242,11 +242,22 @@ class BatchSimulation:
         )
         east, north = kinematics.proposed_position(state, motion)
         circles, segments = self._near.around(east, north)
-        blocked = kinematics.collides(east, north, cfg.body_radius_m, circles, segments)
-        ds = np.where(blocked, 0.0, motion.ds_m)
-        state.east_m = np.where(blocked, state.east_m, east)
-        state.north_m = np.where(blocked, state.north_m, north)
-        state.speed_mps = np.where(blocked, 0.0, state.speed_mps)
+        ds = motion.ds_m
+        hit = kinematics.collides(east, north, cfg.body_radius_m, circles, segments)
+        if hit.any():  # slide along what the step would hit; stay put where that hits something too
+            slid_e, slid_n = kinematics.slide(
+                state.east_m[hit], state.north_m[hit], east[hit], north[hit], circles, segments
+            )
+            free = ~kinematics.collides(slid_e, slid_n, cfg.body_radius_m, circles, segments)
+            kept = np.where(free, np.hypot(slid_e - state.east_m[hit], slid_n - state.north_m[hit]), 0.0)
+            share = kept / np.maximum(np.abs(ds[hit]), 1e-12)
+            east, north, ds = east.copy(), north.copy(), ds.copy()
+            east[hit] = np.where(free, slid_e, state.east_m[hit])
+            north[hit] = np.where(free, slid_n, state.north_m[hit])
+            ds[hit] = np.sign(ds[hit]) * kept
+            state.speed_mps = state.speed_mps.copy()
+            state.speed_mps[hit] *= np.minimum(share, 1.0)  # the contact takes the rest
+        state.east_m, state.north_m = east, north
         state.heading_rad = state.heading_rad + motion.dtheta_rad
         elevation = self.world.elevation_at(state.east_m, state.north_m)
         dh = elevation - state.elevation_m

@@ -352,11 +352,61 @@ def collides(
 
 def _distance_to_segments(east_m: FloatArray, north_m: FloatArray, segments: FloatArray) -> FloatArray:
     """Distance from each point to each segment's centre line, shape (N, L), m."""
+    away_e, away_n = _away_from_segments(east_m, north_m, segments)
+    distance: FloatArray = np.sqrt(away_e * away_e + away_n * away_n)
+    return distance
+
+
+def _away_from_segments(
+    east_m: FloatArray, north_m: FloatArray, segments: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """From each segment's nearest centre-line point to each point, east and north, shape (N, L), m."""
     e1, n1 = segments[None, :, 0], segments[None, :, 1]
     de, dn = segments[None, :, 2] - e1, segments[None, :, 3] - n1
     length2 = np.maximum(de * de + dn * dn, 1e-12)
     pe, pn = east_m[:, None] - e1, north_m[:, None] - n1
     t = np.minimum(np.maximum((pe * de + pn * dn) / length2, 0.0), 1.0)
-    ce, cn = pe - t * de, pn - t * dn
-    distance: FloatArray = np.sqrt(ce * ce + cn * cn)
-    return distance
+    return pe - t * de, pn - t * dn
+
+
+def slide(
+    east_m: FloatArray,
+    north_m: FloatArray,
+    to_east_m: FloatArray,
+    to_north_m: FloatArray,
+    circles: FloatArray,
+    segments: FloatArray,
+) -> tuple[FloatArray, FloatArray]:
+    """Where robots whose step would hit an obstacle end up: slid along the surface they touch.
+
+    The step from (`east_m`, `north_m`) to (`to_east_m`, `to_north_m`) loses its part along the
+    normal of the nearest obstacle surface, pointing into it; the part along the surface remains. So
+    a glancing contact (a trunk brushed by the robot's flank, out of the sonars' cones) drags the
+    robot past it, as a real bumper scrapes by, while a head-on one leaves almost no step at all: a
+    robot stopped dead by a brushed trunk would press against it until patience ran out.
+
+    Returns:
+        The slid positions (the caller tests them for collisions again).
+    """
+    gaps, away_e, away_n = [], [], []
+    if len(circles):
+        ce, cn = east_m[:, None] - circles[None, :, 0], north_m[:, None] - circles[None, :, 1]
+        gaps.append(np.hypot(ce, cn) - circles[None, :, 2])
+        away_e.append(ce)
+        away_n.append(cn)
+    if len(segments):
+        se, sn = _away_from_segments(east_m, north_m, segments)
+        gaps.append(np.hypot(se, sn) - segments[None, :, 4])
+        away_e.append(se)
+        away_n.append(sn)
+    if not gaps:
+        return to_east_m, to_north_m
+    rows = np.arange(len(east_m))
+    nearest = np.argmin(np.concatenate(gaps, axis=1), axis=1)
+    normal_e = np.concatenate(away_e, axis=1)[rows, nearest]
+    normal_n = np.concatenate(away_n, axis=1)[rows, nearest]
+    length = np.maximum(np.hypot(normal_e, normal_n), 1e-12)
+    normal_e, normal_n = normal_e / length, normal_n / length
+    step_e, step_n = to_east_m - east_m, to_north_m - north_m
+    into = np.minimum(step_e * normal_e + step_n * normal_n, 0.0)
+    return east_m + step_e - into * normal_e, north_m + step_n - into * normal_n
