@@ -18,17 +18,19 @@ TREES = Path(__file__).resolve().parents[1] / "trees"
 SHORT_PROTOCOL = Overrides(time_limit_s=300.0)
 """One repetition of every condition (17 trials, road following included), 300 clock seconds each:
 long enough for arrivals, a skip and a shortcut over passed waypoints."""
-PINNED_SHA256 = "fd21f04fdd26dfdea71042a1b5ee3820c311855fdcdce4d4917dc587d2a5481d"
-"""Re-pinned for the collision model (issue 14): a step that would hit an obstacle now slides the robot
-along its surface instead of stopping it dead, so a trunk brushed by the flank no longer pins a robot for
-minutes (one Aldrich trial pressed against one for 1,200 s); every trial that touches an obstacle changes
-by design. Before that, robot.yaml refitted on the shipped, re-trained `dqn.pt` (issue 14: `bt-nav
-experiment calibrate --seeds 20 --routes lab`, solved to a fixed point of both course times: speed_scale
-0.877, surface_loss_scale 0.3548), which changes every trial's speeds by design. Before that: the first
-two-course calibration and the re-trained DQN (issue 19.2), the simulator's difficulty model (per-surface
-speed, GPS zones derived from the park geometry) and the new camera and segmenter (issue 19) changed
-trials by design; the speed work (lockstep batches, one kinematics, lazy camera frames) was checked
-against this test and kept trials bit for bit."""
+PINNED_SHA256 = "477fb25a72f0cd638c958c016cbbf0aba44b73faf960b7faf5efab349f833e8a"
+"""Re-pinned for robot.yaml refitted after the collision model (issue 14: `bt-nav experiment calibrate
+--seeds 20 --routes lab`, speed_scale 0.8735, surface_loss_scale 0.404), which changes every trial's
+speeds by design. Before that, the collision model: a step that would hit an obstacle now slides the
+robot along its surface instead of stopping it dead, so a trunk brushed by the flank no longer pins a
+robot for minutes (one Aldrich trial pressed against one for 1,200 s); every trial that touches an
+obstacle changes by design. Before that, robot.yaml refitted on the shipped, re-trained `dqn.pt` (issue
+14: `bt-nav experiment calibrate --seeds 20 --routes lab`, solved to a fixed point of both course times:
+speed_scale 0.877, surface_loss_scale 0.3548), which changes every trial's speeds by design. Before that:
+the first two-course calibration and the re-trained DQN (issue 19.2), the simulator's difficulty model
+(per-surface speed, GPS zones derived from the park geometry) and the new camera and segmenter (issue 19)
+changed trials by design; the speed work (lockstep batches, one kinematics, lazy camera frames) was
+checked against this test and kept trials bit for bit."""
 
 
 def test_short_protocol_writes_the_pinned_trials_csv(tmp_path: Path) -> None:
