@@ -284,7 +284,7 @@ class RoadSegmenter:
 
 
 def inference_network(net: ENet) -> nn.Module:
-    """An eval-only copy of `net` that runs about 1.4x faster on one CPU thread, to float rounding.
+    """An eval-only copy of `net` that runs about 1.3x faster on one CPU thread, to float rounding.
 
     Every batch norm that follows a convolution is folded into it (`fuse_conv_bn_eval`), dropout
     (the identity in eval mode) is dropped, and the weights are laid out channels-last, the layout
