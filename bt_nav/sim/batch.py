@@ -251,11 +251,9 @@ class BatchSimulation:
             free = ~kinematics.collides(slid_e, slid_n, cfg.body_radius_m, circles, segments)
             kept = np.where(free, np.hypot(slid_e - state.east_m[hit], slid_n - state.north_m[hit]), 0.0)
             share = kept / np.maximum(np.abs(ds[hit]), 1e-12)
-            east, north, ds = east.copy(), north.copy(), ds.copy()
-            east[hit] = np.where(free, slid_e, state.east_m[hit])
+            east[hit] = np.where(free, slid_e, state.east_m[hit])  # this step's own arrays: edit in place
             north[hit] = np.where(free, slid_n, state.north_m[hit])
             ds[hit] = np.sign(ds[hit]) * kept
-            state.speed_mps = state.speed_mps.copy()
             state.speed_mps[hit] *= np.minimum(share, 1.0)  # the contact takes the rest
         state.east_m, state.north_m = east, north
         state.heading_rad = state.heading_rad + motion.dtheta_rad
