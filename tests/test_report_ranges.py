@@ -56,3 +56,13 @@ def test_rows_say_what_was_calibrated_and_which_predictions_miss_the_paper() -> 
     assert "Encinitas, low 5-HT, skips per 6 trials" in outside and "course time" not in outside
     assert fitted.startswith("- Not checks") and "Aldrich, high 5-HT, course time (s)" in fitted
     assert "| predicted | **no** |" in markdown_table(list(rows.values()))
+
+
+def test_a_single_skip_is_counted_in_the_singular() -> None:
+    specs = expand([ALDRICH_HIGH], 1, TREES)
+    outcomes = [_outcome(spec, 1 if spec.trial == 1 else 0, 361.0) for spec in specs]
+    rows = {
+        (r.condition, r.metric): r
+        for r in report_rows({ALDRICH_HIGH.key: summarise(ALDRICH_HIGH.key, outcomes)})
+    }
+    assert rows[(ALDRICH_HIGH.title, "mean time before a skip (s)")].n == "1 skip"

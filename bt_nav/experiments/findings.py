@@ -19,6 +19,7 @@ from bt_nav.experiments.report import (
     PREDICTED,
     SKIP_TIME_TOLERANCE_S,
     ReportRow,
+    counted,
 )
 from bt_nav.experiments.stats import poisson_exact_ci
 from bt_nav.experiments.summary import EARLIEST_QUIT_SHARE, ConditionSummary, RoadComparison
@@ -55,7 +56,8 @@ def _skip_time_finding(condition: Condition, summary: ConditionSummary, model_me
     else:
         why = "the simulated mean is not below it, as it would be if reachable waypoints cut skips short"
     return (
-        f"- {condition.title}: mean time before a skip {estimate.text()} s over {estimate.n} skips, "
+        f"- {condition.title}: mean time before a skip {estimate.text()} s "
+        f"over {counted(estimate.n, 'skip')}, "
         f"{gap:+.1f} s from the paper's {paper:.0f} s ({verdict} ±{SKIP_TIME_TOLERANCE_S:.0f} s). "
         f"The patience model alone gives {model_mean_s:.1f} s for a waypoint that is never reached; {why}."
     )

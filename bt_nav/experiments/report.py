@@ -70,6 +70,11 @@ class ReportRow:
     inside: bool | None = None
 
 
+def counted(n: int, noun: str) -> str:
+    """`n` and the noun, plural unless n is 1 ("1 skip", "3 skips")."""
+    return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
+
+
 def _within(estimate: Estimate, low: float, high: float) -> bool | None:
     return None if math.isnan(estimate.mean) else bool(low <= estimate.mean <= high)
 
@@ -90,7 +95,7 @@ def _skip_rows(condition: Condition, summary: ConditionSummary) -> list[ReportRo
             f"{approx}{paper_time:.0f}",
             f"{paper_time - tolerance:.0f}-{paper_time + tolerance:.0f} (±{tolerance:.0f} s)",
             summary.skip_time_s.text(),
-            f"{summary.skip_time_s.n} skips",
+            counted(summary.skip_time_s.n, "skip"),
             inside=_within(summary.skip_time_s, paper_time - tolerance, paper_time + tolerance),
         )
     ]
@@ -141,7 +146,7 @@ def _aldrich_rows(summary: ConditionSummary) -> list[ReportRow]:
             "all (WP2 and WP3)",
             text,
             f"{share:.2f} (skips per trial: {top})",
-            f"{summary.skip_time_s.n} skips",
+            counted(summary.skip_time_s.n, "skip"),
             inside=None if math.isnan(share) else bool(low <= share <= high),
         ),
         ReportRow(
