@@ -9,7 +9,12 @@ shortcut, measured in the same run. Per simulated second is printed too, since t
 not last equally long. The road trial's CPU is split into rendering camera frames, segmenting them
 and the rest (tree, physics, DQN), with the frames taken, rendered and segmented counted.
 
-Run: ``python benchmarks/road_cost.py [--repeats 5]``.
+The experiment runner steps trials in lockstep batches (`bt_nav.experiments.lockstep`), where the
+physics is shared and a shortcut trial costs far less than alone while a road trial's camera, segmenter
+and DQN are not shared; so the same ratio is printed for ``--lockstep`` trials of each condition run as
+one batch each (CPU per trial, one run), the cost the protocol pays.
+
+Run: ``python benchmarks/road_cost.py [--repeats 5] [--lockstep 8]``.
 """
 
 from __future__ import annotations
@@ -25,7 +30,7 @@ from pathlib import Path
 from typing import Any
 
 from bt_nav.experiments.protocol import ALDRICH_HIGH, ALDRICH_ROAD, Condition, expand
-from bt_nav.experiments.runner import run_one
+from bt_nav.experiments.runner import run_chunk, run_one
 from bt_nav.policies.segmentation import RoadSegmenter
 from bt_nav.sim.camera import Camera
 
@@ -82,10 +87,19 @@ def measure(condition: Condition, repeats: int, meter: Meter) -> tuple[float, fl
     return statistics.median(cpus), statistics.median(walls), outcome.elapsed_s, medians
 
 
+def lockstep_cpu_per_trial(condition: Condition, trials: int) -> float:
+    """CPU seconds per trial of the condition's first `trials` repetitions run as one lockstep batch."""
+    specs = expand([condition], trials, TREES)[:trials]
+    start = time.process_time()
+    run_chunk(specs)
+    return (time.process_time() - start) / len(specs)
+
+
 def main() -> None:
     """Time both trials and print their costs, the road trial's breakdown and the ratio."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5, help="timed runs of each trial (median)")
+    parser.add_argument("--lockstep", type=int, default=8, help="trials per condition in one batch")
     args = parser.parse_args()
     meter = Meter()
     shortcut = measure(ALDRICH_HIGH, args.repeats, meter)
@@ -107,6 +121,14 @@ def main() -> None:
     verdict = "met" if ratio <= GOAL else "not met"
     print(f"road / shortcut: {ratio:.2f}x CPU per trial ({per_sim:.2f}x per simulated second); "
           f"goal <= {GOAL:.0f}x: {verdict}")  # fmt: skip
+    meter.reset()
+    lock_shortcut = lockstep_cpu_per_trial(ALDRICH_HIGH, args.lockstep)
+    lock_road = lockstep_cpu_per_trial(ALDRICH_ROAD, args.lockstep)
+    print(
+        f"in lockstep ({args.lockstep} trials a batch, as the protocol runs them): shortcut "
+        f"{lock_shortcut:.2f}, road following {lock_road:.2f} CPU s a trial "
+        f"= {lock_road / lock_shortcut:.2f}x"
+    )
 
 
 if __name__ == "__main__":

@@ -47,6 +47,28 @@ def test_trials_in_one_batch_equal_the_same_trials_run_alone(monkeypatch: pytest
     assert len({o.rows for o in alone}) > 1  # different seeds and serotonin: different trials
 
 
+def test_road_following_shares_a_batch_with_shortcut_runs_and_sees_the_same_frames(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """Two road-following trials (camera attached) and a shortcut run in one batch equal each alone."""
+    specs = expand([ALDRICH_HIGH, ALDRICH_ROAD], 2, TREES, Overrides(time_limit_s=30.0))
+    specs = [specs[0], *(s for s in specs if s.condition == ALDRICH_ROAD.key)]
+    alone = [run_one(spec) for spec in specs]
+    sizes: list[int] = []
+    real = batch_module.BatchSimulation
+
+    class CountingBatch(real):  # type: ignore[misc, valid-type]
+        def __init__(self, *args: object, seeds: tuple[int, ...], **kwargs: object) -> None:
+            sizes.append(len(seeds))
+            super().__init__(*args, seeds=seeds, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(batch_module, "BatchSimulation", CountingBatch)
+    together = {outcome.spec: outcome for outcome in run_chunk(specs)}
+    assert sizes == [3]
+    assert [together[spec] for spec in specs] == alone
+    assert alone[1].rows != alone[2].rows  # two seeds, two road-following trials
+
+
 def test_chunks_keep_a_park_together_feed_every_worker_and_spread_road_following() -> None:
     specs = expand([ENCINITAS_LOW, ENCINITAS_HIGH, ALDRICH_HIGH, ALDRICH_ROAD], 9, TREES)
     jobs = chunks(specs, workers=2)

@@ -9,7 +9,8 @@ batch at neutral (stepped, never read) until half the robots are parked, when th
 (`BatchSimulation.keep`). Neither changes another robot, because every operation of the batch is
 elementwise over robots and each robot draws from its own seed's streams. So a trial gives
 the same outcome bit for bit alone or in any batch (tests/test_lockstep.py). A trial whose tree reads
-the camera gets a batch of its own with the camera attached.
+the camera gets one attached to its robot, seeded from its own stream; road following and shortcut
+runs of a park share a batch.
 
 py_trees' blackboard is one storage per process; each trial gets its own, swapped in while its loop
 runs, so the trees of a batch never see each other's keys.
@@ -161,9 +162,8 @@ def _prepare(spec: TrialSpec) -> _Trial:
 def _batch_key(trial: _Trial) -> Hashable:
     """Trials with equal keys share a batch: same world, route, robot, GPS scale and control period."""
     changes, plan = trial.spec.overrides, trial.plan
-    alone = trial.spec if trial.camera else None
     robot = tuple(sorted(changes.robot_changes.items()))
-    return plan.world, plan.route_name, changes.gps_scale, robot, plan.rate_hz, alone
+    return plan.world, plan.route_name, changes.gps_scale, robot, plan.rate_hz
 
 
 def _run_batch(group: Sequence[_Trial], done: Done) -> None:

@@ -127,7 +127,7 @@ class Simulation:
 
     @classmethod
     def slot(cls, batch: BatchSimulation, index: int) -> Simulation:
-        """Robot `index` of a shared batch (no camera: a camera trial runs in a batch of its own)."""
+        """Robot `index` of a shared batch (attach a camera afterwards, as to a one-robot simulation)."""
         simulation = cls.__new__(cls)
         simulation._attach(batch, index, None)
         return simulation
@@ -140,6 +140,7 @@ class Simulation:
         """The latest frame, taken every ``camera_period_s``; rendered only if something looks at it."""
         self._lookup = TerrainLookup.of(batch.world)
         self._gps_reading: GpsReading | None = None
+        self._camera_checked_step = batch.step_count
         self._render_camera()
 
     @property
@@ -179,11 +180,14 @@ class Simulation:
         """Hold `command` until the last physics step at or before `t_s`; returns the steps taken.
 
         In a shared batch the first robot to ask for a time steps them all there (each under the
-        command it holds); the others find the batch there already and take no steps.
+        command it holds); the others find the batch there already and take no steps. Either way a
+        robot whose batch has stepped since it last asked takes a camera frame when one is due, so its
+        frames are the same alone or in any batch.
         """
         self.hold(command)
         n_steps = self.batch.advance_to(t_s)
-        if n_steps:
+        if self.batch.step_count != self._camera_checked_step:
+            self._camera_checked_step = self.batch.step_count
             self._render_camera()
         return n_steps
 
