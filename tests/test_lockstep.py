@@ -23,12 +23,8 @@ from bt_nav.sim import batch as batch_module
 TREES = Path(__file__).resolve().parents[1] / "trees"
 
 
-def test_trials_in_one_batch_equal_the_same_trials_run_alone(monkeypatch: pytest.MonkeyPatch) -> None:
-    """Low and high serotonin share a batch; two 30 s trials end, are dropped from it, the others go on."""
-    specs = expand([ENCINITAS_LOW, ENCINITAS_HIGH], 1, TREES, Overrides(time_limit_s=90.0))[::3]
-    specs[1] = dataclasses.replace(specs[1], overrides=Overrides(time_limit_s=30.0), record_track=True)
-    specs[3] = dataclasses.replace(specs[3], overrides=Overrides(time_limit_s=30.0))
-    alone = [run_one(spec) for spec in specs]
+def _count_batch_sizes(monkeypatch: pytest.MonkeyPatch) -> list[int]:
+    """The robots of every `BatchSimulation` made from now on, in order."""
     sizes: list[int] = []
     real = batch_module.BatchSimulation
 
@@ -38,6 +34,16 @@ def test_trials_in_one_batch_equal_the_same_trials_run_alone(monkeypatch: pytest
             super().__init__(*args, seeds=seeds, **kwargs)  # type: ignore[arg-type]
 
     monkeypatch.setattr(batch_module, "BatchSimulation", CountingBatch)
+    return sizes
+
+
+def test_trials_in_one_batch_equal_the_same_trials_run_alone(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Low and high serotonin share a batch; two 30 s trials end, are dropped from it, the others go on."""
+    specs = expand([ENCINITAS_LOW, ENCINITAS_HIGH], 1, TREES, Overrides(time_limit_s=90.0))[::3]
+    specs[1] = dataclasses.replace(specs[1], overrides=Overrides(time_limit_s=30.0), record_track=True)
+    specs[3] = dataclasses.replace(specs[3], overrides=Overrides(time_limit_s=30.0))
+    alone = [run_one(spec) for spec in specs]
+    sizes = _count_batch_sizes(monkeypatch)
     together = run_chunk(specs)
     assert sizes == [len(specs)]  # one batch for all of them
     by_spec: dict[object, TrialOutcome] = {outcome.spec: outcome for outcome in together}
@@ -54,15 +60,7 @@ def test_road_following_shares_a_batch_with_shortcut_runs_and_sees_the_same_fram
     specs = expand([ALDRICH_HIGH, ALDRICH_ROAD], 2, TREES, Overrides(time_limit_s=30.0))
     specs = [specs[0], *(s for s in specs if s.condition == ALDRICH_ROAD.key)]
     alone = [run_one(spec) for spec in specs]
-    sizes: list[int] = []
-    real = batch_module.BatchSimulation
-
-    class CountingBatch(real):  # type: ignore[misc, valid-type]
-        def __init__(self, *args: object, seeds: tuple[int, ...], **kwargs: object) -> None:
-            sizes.append(len(seeds))
-            super().__init__(*args, seeds=seeds, **kwargs)  # type: ignore[arg-type]
-
-    monkeypatch.setattr(batch_module, "BatchSimulation", CountingBatch)
+    sizes = _count_batch_sizes(monkeypatch)
     together = {outcome.spec: outcome for outcome in run_chunk(specs)}
     assert sizes == [3]
     assert [together[spec] for spec in specs] == alone
