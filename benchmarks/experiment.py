@@ -112,8 +112,9 @@ def main() -> None:
     target = len(expand(available_conditions(PAPER_CONDITIONS, TREES)[0], args.target_seeds, TREES))
     projected = target / rate
     print(
-        f"protocol x {args.target_seeds} seeds ({target} trials): {projected:.0f} s projected at that rate; "
-        f"goal <= {GOAL_S:.0f} s: {'met' if projected <= GOAL_S else 'not met'}"
+        f"protocol x {args.target_seeds} seeds ({target} trials): {projected:.0f} s projected at that rate "
+        f"(likely high: a short run pays start-up and smaller batches; --seeds {args.target_seeds} "
+        f"measures it); goal <= {GOAL_S:.0f} s: {'met' if projected <= GOAL_S else 'not met'}"
     )
     tick_s = _bare_tick_s()
     floor_s = ticks * tick_s / args.workers
