@@ -15,7 +15,13 @@ from bt_nav.experiments.calibrate import ROAD_COURSE, SHORTCUT_COURSE, fit_cours
 from bt_nav.experiments.protocol import Condition
 from bt_nav.experiments.stats import Estimate
 from bt_nav.sim.robot import RobotConfig, TerrainTable
-from bt_nav.sim.robot_file import default_robot, load_robot_config, robot_file, write_robot_file
+from bt_nav.sim.robot_file import (
+    default_robot,
+    load_robot_config,
+    load_robot_file,
+    robot_file,
+    write_robot_file,
+)
 from bt_nav.sim.simulation import BatchSimulation
 
 TREES = Path(__file__).resolve().parents[1] / "trees"
@@ -75,9 +81,12 @@ def test_the_shipped_robot_file_sets_the_default_robot() -> None:
 
 
 def test_a_robot_file_round_trips_and_bad_values_are_located(tmp_path: Path) -> None:
-    path = write_robot_file(tmp_path / "robot.yaml", {"speed_scale": 0.9}, "made by a test\n\nsecond line")
+    path = write_robot_file(
+        tmp_path / "robot.yaml", {"speed_scale": 0.9}, "made by a test\n\nsecond line", calibrated_on="lab"
+    )
     assert path.read_text().startswith("# made by a test\n#\n# second line\n")
-    assert load_robot_config(path).speed_scale == 0.9
+    assert load_robot_config(path) == RobotConfig(speed_scale=0.9)
+    assert load_robot_file(path).calibrated_on == "lab"
     path.write_text("# comment\nspeed_scale: -1\n")
     with pytest.raises(
         WorldLoadError, match=r"robot\.yaml:2:14: 'speed_scale': Input should be greater than 0, actually: -1"
@@ -105,6 +114,7 @@ def test_calibrate_on_a_tiny_budget_writes_a_robot_file_that_loads(tmp_path: Pat
     assert result.exit_code == 0, result.output
     fitted = load_robot_config(out)
     assert 0.3 < fitted.speed_scale < 3.0 and 0.0 <= fitted.surface_loss_scale < 2.2
+    assert load_robot_file(out).calibrated_on == "lab"  # so its course times are reported as calibrated
     text = out.read_text()
     assert "bt-nav experiment calibrate --seeds 2 --routes lab --tolerance 0.05" in text
     assert "400 s for speed_scale" in text and "361 s for surface_loss_scale" in text

@@ -60,19 +60,24 @@ def test_the_paper_routes_drive_the_robot_calibrated_on_them(
     assert on_routes("lab") == Overrides()
     with pytest.raises(ConfigError, match="experiment calibrate --routes paper"):
         on_routes("paper")
+    assert not calibrated_on("paper", None)
     calibrated = {"speed_scale": 0.9, "surface_loss_scale": 0.4}
-    write_robot_file(tmp_path / ROBOT_FILES["paper"], calibrated, "made by a test")
+    write_robot_file(tmp_path / ROBOT_FILES["paper"], calibrated, "made by a test", calibrated_on="paper")
     paper = on_routes("paper", Overrides(time_limit_s=30.0))
     assert paper.time_limit_s == 30.0 and paper.route_variant == "paper_spacing"
     assert paper.robot_changes == calibrated
+    assert calibrated_on("paper", None) and calibrated_on("paper", tmp_path / ROBOT_FILES["paper"])
 
 
 def test_the_paper_routes_can_drive_a_robot_calibrated_on_the_lab_routes(tmp_path: Path) -> None:
-    lab = write_robot_file(tmp_path / "lab.yaml", {"speed_scale": 0.8, "surface_loss_scale": 0.3}, "a test")
+    values = {"speed_scale": 0.8, "surface_loss_scale": 0.3}
+    lab = write_robot_file(tmp_path / "lab.yaml", values, "a test", calibrated_on="lab")
     changes = on_routes("paper", robot=lab)
     assert changes.route_variant == "paper_spacing"
     assert changes.robot_changes == {"speed_scale": 0.8, "surface_loss_scale": 0.3}
-    assert not calibrated_on("paper", lab) and calibrated_on("paper", None)
+    assert not calibrated_on("paper", lab) and calibrated_on("lab", lab)  # fitted elsewhere: predictions
+    by_hand = write_robot_file(tmp_path / "by_hand.yaml", values, "set by hand")
+    assert not calibrated_on("lab", by_hand) and calibrated_on("lab", None)  # the shipped file says lab
     with pytest.raises(ConfigError, match="--robot"):
         on_routes("paper", robot=tmp_path / "missing.yaml")
 

@@ -291,4 +291,4 @@ def write_calibration(path: Path, result: Calibration, command: str) -> Path:
         f"Fast pulse on paving: {_fast_mps() * speed:.3f} m/s; each unpaved surface loses {loss} times its",
         "assumed share of that speed (docs/calibration.md). Nothing else is fitted.",
     ]
-    return write_robot_file(path, dict(result.values), "\n".join(lines))
+    return write_robot_file(path, dict(result.values), "\n".join(lines), calibrated_on=result.routes)

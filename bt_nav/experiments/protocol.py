@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from bt_nav.errors import ConfigError
-from bt_nav.sim.robot_file import DEFAULT_ROBOT_FILE, load_robot_config, robot_file
+from bt_nav.sim.robot_file import DEFAULT_ROBOT_FILE, load_robot_config, load_robot_file, robot_file
 
 DEFAULT_TREES = Path("trees")
 """Where the shipped mission files live (relative to the repository root)."""
@@ -176,8 +176,9 @@ def on_routes(routes: str, base: Overrides | None = None, robot: Path | None = N
 
 
 def calibrated_on(routes: str, robot: Path | None) -> bool:
-    """Whether robot data file `robot` (None: the route set's own) is the one calibrated on `routes`."""
-    return robot is None or robot.resolve() == robot_file(ROBOT_FILES[routes]).resolve()
+    """Whether robot data file `robot` (None: the route set's own) says it was calibrated on `routes`."""
+    path = robot or robot_file(ROBOT_FILES[routes])
+    return path.is_file() and load_robot_file(path).calibrated_on == routes
 
 
 def trial_seed(seed_group: str, repetition: int, trial: int) -> int:

@@ -1,7 +1,9 @@
 """The robot's data file (``bt_nav/worlds/robot.yaml``): the calibrated robot parameters, read and written.
 
 The file holds the `RobotConfig` fields that `bt-nav experiment calibrate` fits (the paved speed scale and
-the surfaces' loss scale) with a comment that says how they were fitted; every other field keeps its
+the surfaces' loss scale) with a comment that says how they were fitted, and ``calibrated_on``, the route
+set whose course times they were fitted on (a report calls those course times calibrated, not
+predicted, only for a robot calibrated on the routes it drives); every other field keeps its
 documented default. The simulator uses `default_robot` whenever no robot is given, so the shipped file is
 what every trial drives with; ``robot_paper_spacing.yaml`` beside it holds the calibration on the
 paper-spacing routes, which `bt-nav experiment paper --routes paper` uses.
@@ -13,7 +15,7 @@ from functools import lru_cache
 from importlib import resources
 from pathlib import Path
 
-from pydantic import ValidationError
+from pydantic import Field, ValidationError
 
 from bt_nav.errors import ConfigError, LocatedProblem, WorldLoadError
 from bt_nav.missions.located_validation import validate_located
@@ -28,8 +30,26 @@ def robot_file(name: str = DEFAULT_ROBOT_FILE) -> Path:
     return Path(str(resources.files("bt_nav") / "worlds" / name))
 
 
+class RobotFile(RobotConfig):
+    """A robot data file: robot parameters, and the route set they were calibrated on."""
+
+    calibrated_on: str | None = Field(
+        None,
+        description="Route set (`--routes`) on whose course times `bt-nav experiment calibrate` fitted "
+        "these values; None (remove it) for values set by hand.",
+    )
+
+
 def load_robot_config(path: Path) -> RobotConfig:
     """The robot parameters of a data file: its fields over `RobotConfig`'s defaults.
+
+    Raises: as `load_robot_file`.
+    """
+    return RobotConfig.model_validate(load_robot_file(path).model_dump(exclude={"calibrated_on"}))
+
+
+def load_robot_file(path: Path) -> RobotFile:
+    """A robot data file: its parameters and the route set they were calibrated on.
 
     Raises:
         ConfigError: The file is missing.
@@ -42,10 +62,10 @@ def load_robot_config(path: Path) -> RobotConfig:
     if not isinstance(doc.data, dict):
         raise WorldLoadError([LocatedProblem(doc.location(()), "expected a mapping of robot parameters")])
     problems: list[LocatedProblem] = []
-    config = validate_located(RobotConfig, doc, problems)
-    if config is None:
+    robot = validate_located(RobotFile, doc, problems)
+    if robot is None:
         raise WorldLoadError(problems)
-    return config
+    return robot
 
 
 @lru_cache(maxsize=1)
@@ -54,10 +74,13 @@ def default_robot() -> RobotConfig:
     return load_robot_config(robot_file())
 
 
-def write_robot_file(path: Path, values: dict[str, float], provenance: str) -> Path:
-    """Write the calibrated `values` to `path` after a comment block (`provenance`, one line per line).
+def write_robot_file(
+    path: Path, values: dict[str, float], provenance: str, calibrated_on: str | None = None
+) -> Path:
+    """Write `values` (fitted on the `calibrated_on` routes, if given) after a comment block.
 
-    The values are checked against `RobotConfig` first, so a file this writes always loads.
+    `provenance` is the comment, one line per line. The values are checked against `RobotConfig`
+    first, so a file this writes always loads.
     """
     try:
         RobotConfig(**values)
@@ -66,6 +89,8 @@ def write_robot_file(path: Path, values: dict[str, float], provenance: str) -> P
         raise ConfigError(f"{path}: not a valid robot: {fields}") from None
     header = "".join(f"# {line}\n" if line else "#\n" for line in provenance.splitlines())
     body = "".join(f"{name}: {value!r}\n" for name, value in values.items())
+    if calibrated_on is not None:
+        body += f"calibrated_on: {calibrated_on}\n"
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(header + body, encoding="utf-8")
     return path

@@ -9,3 +9,4 @@
 # assumed share of that speed (docs/calibration.md). Nothing else is fitted.
 speed_scale: 0.8735
 surface_loss_scale: 0.404
+calibrated_on: lab
