@@ -5,8 +5,9 @@ the surfaces' loss scale) with a comment that says how they were fitted, and ``c
 set whose course times they were fitted on (a report calls those course times calibrated, not
 predicted, only for a robot calibrated on the routes it drives); every other field keeps its
 documented default. The simulator uses `default_robot` whenever no robot is given, so the shipped file is
-what every trial drives with; ``robot_paper_spacing.yaml`` beside it holds the calibration on the
-paper-spacing routes, which `bt-nav experiment paper --routes paper` uses.
+what every trial drives with; ``robot_paper_spacing.yaml`` beside it would hold the calibration on the
+paper-spacing routes, which `bt-nav experiment paper --routes paper` uses (not shipped: on those routes
+the fit has no solution, docs/calibration.md).
 """
 
 from __future__ import annotations
