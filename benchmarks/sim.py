@@ -20,21 +20,25 @@ from __future__ import annotations
 
 import argparse
 import statistics
+import sys
 import time
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 import py_trees
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _replay import ReplayDriver, SnapshotRecorder
+
 from bt_nav.blackboard.command import MotorCommand
-from bt_nav.blackboard.events import Event
 from bt_nav.blackboard.mission import Waypoint
 from bt_nav.blackboard.sensors import SensorSnapshot
 from bt_nav.clock import Clock, SimClock
 from bt_nav.drivers.sim import SimDriver
 from bt_nav.geo import distance_and_bearing, signed_turn_deg
 from bt_nav.patience import PatienceModel
-from bt_nav.runner import ControlLoop, StepRecord
+from bt_nav.runner import ControlLoop
 from bt_nav.sim.simulation import BatchSimulation
 from bt_nav.sim.world import load_world
 from bt_nav.tree import create_mission_tree
@@ -62,49 +66,8 @@ def pursuit(snapshot: SensorSnapshot, target: Waypoint) -> tuple[MotorCommand, f
     return MotorCommand(1700, steering, "pursuit"), dist
 
 
-class _Recorder:
-    """Keeps every step's snapshot (a `LoopObserver`)."""
-
-    def __init__(self) -> None:
-        self.snapshots: list[SensorSnapshot] = []
-
-    def on_event(self, event: Event) -> None:
-        """Events are not needed."""
-
-    def on_step(self, step: StepRecord) -> None:
-        """Keep the snapshot the step read."""
-        self.snapshots.append(step.snapshot)
-
-
-class _ReplayDriver:
-    """A `Driver` that hands back recorded snapshots in order: the tree's work without a simulator."""
-
-    def __init__(self, snapshots: list[SensorSnapshot]) -> None:
-        self._snapshots = snapshots
-        self._next = 0
-
-    def setup(self) -> None:
-        """Start from the first snapshot."""
-        self._next = 0
-
-    def read(self) -> SensorSnapshot:
-        """The next recorded snapshot (the last one again once they run out)."""
-        snapshot = self._snapshots[min(self._next, len(self._snapshots) - 1)]
-        self._next += 1
-        return snapshot
-
-    def command(self, command: MotorCommand) -> None:
-        """Commands go nowhere."""
-
-    def stop(self) -> None:
-        """Nothing to stop."""
-
-    def close(self) -> None:
-        """Nothing to release."""
-
-
 def tree_mission(
-    seed: int, driver: SimDriver | _ReplayDriver | None = None
+    seed: int, driver: SimDriver | ReplayDriver | None = None
 ) -> tuple[float, float, bool, list[SensorSnapshot]]:
     """One full mission with the tree at 10 Hz (on a fresh `SimDriver` unless a driver is given).
 
@@ -116,7 +79,7 @@ def tree_mission(
     clock: Clock = SimClock()
     if driver is None:
         driver = SimDriver.for_world("encinitas", route=ROUTE, seed=seed, clock=clock)
-    recorder = _Recorder()
+    recorder = SnapshotRecorder()
     tree = create_mission_tree(PatienceModel.for_serotonin("low"))
     loop = ControlLoop(
         driver, tree, clock, route, rate_hz=1.0 / CONTROL_DT_S, seed=seed, observers=[recorder],
@@ -197,7 +160,7 @@ def main() -> None:
     args = parser.parse_args()
 
     missions = [tree_mission(seed) for seed in range(args.runs)]
-    replays = [tree_mission(0, _ReplayDriver(missions[0][3])) for _ in range(args.runs)]
+    replays = [tree_mission(0, ReplayDriver(missions[0][3])) for _ in range(args.runs)]
     mission_ratio = statistics.median(sim_s / wall for wall, sim_s, *_ in missions)
     replay_ratio = statistics.median(sim_s / wall for wall, sim_s, *_ in replays)
     print(f"full mission with the tree (Encinitas {ROUTE}, low 5-HT, 10 Hz, {args.runs} seeds):")

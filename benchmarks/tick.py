@@ -4,6 +4,11 @@ The two are timed alternately (mission, bare, mission, ...), so that a change in
 machine reaches both; the figures are medians over the runs, and the ratio is the median of the
 per-run ratios. Goal: the mission tree <= 1.3x the bare tree.
 
+Held inputs (one fix that never changes) leave out the work a real trial's tree does: a geodesic solve
+per new fix, patience draws, leg changes. So the same ratio is also taken on a recorded trial: the
+sensor snapshots of a simulated Encinitas low-5-HT trial (the paper protocol's first), replayed to the
+shipped mission tree through the control loop, its tree ticks timed one by one.
+
 Run: python benchmarks/tick.py [--runs 9]
 """
 
@@ -20,15 +25,19 @@ import py_trees
 from geographiclib.geodesic import Geodesic
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _replay import ReplayDriver, SnapshotRecorder
 from _timing import median_seconds
 
 from bt_nav.blackboard.mission import Waypoint
 from bt_nav.blackboard.sensors import GpsFix, Heading, SensorSnapshot, SonarRanges
 from bt_nav.clock import SimClock
+from bt_nav.experiments.lockstep import plan_for
+from bt_nav.experiments.protocol import ENCINITAS_LOW, expand
 from bt_nav.patience import PatienceModel
 from bt_nav.runner import ControlLoop
 from bt_nav.testing import BehaviourHarness, ScriptedDriver
 from bt_nav.tree import create_mission_tree
+from bt_nav.trial import TrialPlan, build_loop, make_sim_driver
 
 TICKS = 5_000
 GOAL = 1.3
@@ -51,6 +60,33 @@ def _bare_tree() -> py_trees.trees.BehaviourTree:
     return py_trees.trees.BehaviourTree(
         py_trees.composites.Selector("root", False, [reflex, finish, navigate])
     )
+
+
+def _recorded_trial() -> tuple[TrialPlan, list[SensorSnapshot]]:
+    """The plan of the protocol's first Encinitas low-5-HT trial and every snapshot it read."""
+    plan = plan_for(expand([ENCINITAS_LOW], 1, Path(__file__).resolve().parents[1] / "trees")[0])
+    py_trees.blackboard.Blackboard.clear()
+    clock, root, recorder = SimClock(), plan.mission.build_tree(), SnapshotRecorder()
+    build_loop(plan, make_sim_driver(plan, clock, root), clock, root, [recorder]).run()
+    return plan, recorder.snapshots
+
+
+def _replayed_tick_s(plan: TrialPlan, snapshots: list[SensorSnapshot]) -> tuple[float, int]:
+    """Seconds in the tree's ticks over a replay of the snapshots to a fresh tree, and the ticks."""
+    py_trees.blackboard.Blackboard.clear()
+    clock, root = SimClock(), plan.mission.build_tree()
+    loop = build_loop(plan, ReplayDriver(snapshots), clock, root)
+    tick, spent, ticks = loop.tree.tick, [0.0], [0]
+
+    def timed_tick() -> None:
+        start = time.perf_counter()
+        tick()
+        spent[0] += time.perf_counter() - start
+        ticks[0] += 1
+
+    loop.tree.tick = timed_tick  # type: ignore[method-assign]
+    loop.run()
+    return spent[0], ticks[0]
 
 
 def alternating(
@@ -95,6 +131,22 @@ def main() -> None:
     print(
         f"ratio: {ratio:.2f}x (goal <= {GOAL}x: {'met' if ratio <= GOAL else 'not met'}), medians of "
         f"{runs} alternating runs of {TICKS} ticks"
+    )
+
+    plan, snapshots = _recorded_trial()
+    pairs = []
+    for _ in range(runs):
+        replay_s, ticks = _replayed_tick_s(plan, snapshots)
+        start = time.perf_counter()
+        for _ in range(ticks):
+            bare.tick()
+        pairs.append((replay_s / ticks, (time.perf_counter() - start) / ticks))
+    replay_ratio = statistics.median(a / b for a, b in pairs)
+    print(
+        f"on a recorded trial ({plan.mission.name}, {len(snapshots)} snapshots replayed): mission tree "
+        f"{statistics.median(a for a, _ in pairs) * 1e6:.1f} µs/tick against the bare tree's "
+        f"{statistics.median(b for _, b in pairs) * 1e6:.1f}, ratio {replay_ratio:.2f}x "
+        f"(goal <= {GOAL}x: {'met' if replay_ratio <= GOAL else 'not met'})"
     )
 
     def control_loop() -> None:
