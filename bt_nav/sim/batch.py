@@ -245,15 +245,14 @@ class BatchSimulation:
         ds = motion.ds_m
         hit = kinematics.collides(east, north, cfg.body_radius_m, circles, segments)
         if hit.any():  # slide along what the step would hit; stay put where that hits something too
-            slid_e, slid_n = kinematics.slide(
-                state.east_m[hit], state.north_m[hit], east[hit], north[hit], circles, segments
-            )
+            from_e, from_n, step_ds = state.east_m[hit], state.north_m[hit], ds[hit]
+            slid_e, slid_n = kinematics.slide(from_e, from_n, east[hit], north[hit], circles, segments)
             free = ~kinematics.collides(slid_e, slid_n, cfg.body_radius_m, circles, segments)
-            kept = np.where(free, np.hypot(slid_e - state.east_m[hit], slid_n - state.north_m[hit]), 0.0)
-            share = kept / np.maximum(np.abs(ds[hit]), 1e-12)
-            east[hit] = np.where(free, slid_e, state.east_m[hit])  # this step's own arrays: edit in place
-            north[hit] = np.where(free, slid_n, state.north_m[hit])
-            ds[hit] = np.sign(ds[hit]) * kept
+            kept = np.where(free, np.hypot(slid_e - from_e, slid_n - from_n), 0.0)
+            share = kept / np.maximum(np.abs(step_ds), 1e-12)
+            east[hit] = np.where(free, slid_e, from_e)  # this step's own arrays: edit in place
+            north[hit] = np.where(free, slid_n, from_n)
+            ds[hit] = np.sign(step_ds) * kept
             state.speed_mps[hit] *= np.minimum(share, 1.0)  # the contact takes the rest
         state.east_m, state.north_m = east, north
         state.heading_rad = state.heading_rad + motion.dtheta_rad
