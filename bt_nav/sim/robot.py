@@ -340,8 +340,7 @@ def collides(
     """
     hit = np.zeros(np.shape(east_m), dtype=bool)
     if len(circles):
-        de = east_m[:, None] - circles[None, :, 0]
-        dn = north_m[:, None] - circles[None, :, 1]
+        de, dn = _away_from_circles(east_m, north_m, circles)
         reach = circles[None, :, 2] + radius_m
         hit |= np.any(de * de + dn * dn < reach * reach, axis=1)
     if len(segments):
@@ -355,6 +354,13 @@ def _distance_to_segments(east_m: FloatArray, north_m: FloatArray, segments: Flo
     away_e, away_n = _away_from_segments(east_m, north_m, segments)
     distance: FloatArray = np.sqrt(away_e * away_e + away_n * away_n)
     return distance
+
+
+def _away_from_circles(
+    east_m: FloatArray, north_m: FloatArray, circles: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """From each circle's centre to each point, east and north, shape (N, K), m."""
+    return east_m[:, None] - circles[None, :, 0], north_m[:, None] - circles[None, :, 1]
 
 
 def _away_from_segments(
@@ -390,7 +396,7 @@ def slide(
     """
     gaps, away_e, away_n = [], [], []
     if len(circles):
-        ce, cn = east_m[:, None] - circles[None, :, 0], north_m[:, None] - circles[None, :, 1]
+        ce, cn = _away_from_circles(east_m, north_m, circles)
         gaps.append(np.hypot(ce, cn) - circles[None, :, 2])
         away_e.append(ce)
         away_n.append(cn)
