@@ -81,6 +81,10 @@ class WorldLoadError(FileLoadError):
     """A simulator world file is malformed or invalid."""
 
 
+class HardwareLoadError(FileLoadError):
+    """A hardware file (a robot's motors and sensor sources) is malformed or invalid."""
+
+
 class DriverError(BtNavError):
     """A driver (serial link, sensor bridge, simulator) failed; the message names the port or device."""
 

@@ -76,7 +76,12 @@ class RunSettings(BaseSettings):
     serotonin: str | None = Field(None, description="low, high or a level in [0, 1].")
     seed: int = Field(0, ge=0, description="Seed of every random stream of the trial.")
     speed: str = Field("max", description=SPEEDS_HELP)
-    driver: Literal["sim", "ioio"] = Field("sim", description="Simulator or the IOIO robot.")
+    driver: Literal["sim", "ioio"] = Field(
+        "sim", description="Simulator, or the IOIO robot named by --port/--phone/--gps (see --hardware)."
+    )
+    hardware: Path | None = Field(
+        None, description="Hardware file naming the robot's motors and sensor sources (a robot run)."
+    )
     live: bool = Field(True, description="Show the live tree view on a terminal.")
     out: Path | None = Field(None, description="Run folder (default: a new folder under runs/).")
     rate_hz: float | None = Field(

@@ -17,7 +17,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import py_trees
-from pydantic import ValidationError
 
 from bt_nav.blackboard import keys
 from bt_nav.blackboard.mission import Waypoint
@@ -39,7 +38,7 @@ from bt_nav.settings import RunSettings, parse_serotonin, parse_speed
 from bt_nav.view.live import ViewRecorder
 
 if TYPE_CHECKING:
-    from bt_nav.drivers.phone import PhoneBridgeConfig
+    from bt_nav.drivers.hardware_file import HardwareFile
 
 
 @dataclass(frozen=True)
@@ -56,6 +55,7 @@ class TrialPlan:
         rate_hz: Control rate.
         time_limit_s: Clock seconds before the mission is ended.
         settings: The run settings it came from.
+        hardware: The robot it runs on (None: the simulator).
     """
 
     mission: Mission
@@ -67,6 +67,7 @@ class TrialPlan:
     rate_hz: float
     time_limit_s: float
     settings: RunSettings
+    hardware: HardwareFile | None = None
 
     def describe(self) -> dict[str, Any]:
         """The plan as JSON-ready settings for the summary."""
@@ -81,7 +82,8 @@ class TrialPlan:
             "patience_mode": self.mission.patience.mode,
             "rate_hz": self.rate_hz,
             "time_limit_s": self.time_limit_s,
-            "driver": self.settings.driver,
+            "driver": "sim" if self.hardware is None else "robot",
+            "hardware": None if self.settings.hardware is None else str(self.settings.hardware),
         }
 
 
@@ -89,10 +91,9 @@ def plan_trial(mission: Mission, settings: RunSettings) -> TrialPlan:
     """Resolve a mission against the run settings (settings override the file)."""
     from bt_nav.sim.world import load_world
 
-    if settings.driver == "ioio":
-        robot_ports(settings)  # bad device settings are refused before a run folder is made
+    hardware = robot_hardware(settings)  # bad device settings are refused before a run folder is made
     world = settings.world or mission.world
-    if world is None and (settings.driver == "sim" or mission.waypoints is None):
+    if world is None and (hardware is None or mission.waypoints is None):
         raise ConfigError(f"{mission.source}: no world given; set `world:` in the mission or pass --world")
     if world is not None:
         load_world(world)  # a bad world is refused here, before a run folder is written (loads are cached)
@@ -128,6 +129,7 @@ def plan_trial(mission: Mission, settings: RunSettings) -> TrialPlan:
         rate_hz=settings.rate_hz or mission.rate_hz,
         time_limit_s=settings.time_limit_s or mission.time_limit_s,
         settings=settings,
+        hardware=hardware,
     )
 
 
@@ -154,51 +156,26 @@ def make_sim_driver(plan: TrialPlan, clock: Clock, root: py_trees.behaviour.Beha
     return SimDriver.for_world(plan.world, plan.route_name, seed=plan.seed, clock=clock, camera=camera)
 
 
-@dataclass(frozen=True)
-class RobotPorts:
-    """Where the robot's devices are: the board's serial URL, the phone bridge, an NMEA GPS URL."""
+def robot_hardware(settings: RunSettings) -> HardwareFile | None:
+    """The robot the settings name: a hardware file, the `--driver ioio` shorthand flags, or None (sim).
 
-    board_url: str
-    phone: PhoneBridgeConfig | None
-    gps_url: str | None
+    Raises:
+        ConfigError: Both a hardware file and the shorthand flags, or a shorthand flag missing.
+        HardwareLoadError: The hardware file has problems (located).
+    """
+    from bt_nav.drivers.hardware_file import load_hardware, shorthand_hardware
 
-
-def robot_ports(settings: RunSettings) -> RobotPorts:
-    """Check the robot's device settings (before a run folder is made) and resolve them."""
-    from bt_nav.drivers.phone import PhoneBridgeConfig
-
+    shorthands = {"--port": settings.port, "--phone": settings.phone, "--gps": settings.gps}
+    if settings.hardware is not None:
+        given = [flag for flag, value in shorthands.items() if value is not None]
+        if given:
+            raise ConfigError(f"--hardware names the robot's devices; drop {', '.join(given)} (or the file)")
+        return load_hardware(settings.hardware)
+    if settings.driver == "sim":
+        return None
     if settings.port is None:
         raise ConfigError("driver 'ioio' needs the board's serial URL: --port /dev/rfcomm0 (or BT_NAV_PORT)")
-    phone = None
-    if settings.phone is not None:
-        host, _, port = settings.phone.rpartition(":")
-        if not port.isdigit() or settings.phone_token is None:
-            raise ConfigError(
-                f"--phone must be HOST:PORT with --phone-token set, actually: {settings.phone!r}"
-            )
-        try:
-            phone = PhoneBridgeConfig(token=settings.phone_token, host=host or "127.0.0.1", port=int(port))
-        except ValidationError as error:
-            raise ConfigError.from_validation(error, "phone") from None
-    if phone is None and settings.gps is None:
-        raise ConfigError("driver 'ioio' needs a GPS/compass source: --phone HOST:PORT and/or --gps URL")
-    return RobotPorts(settings.port, phone, settings.gps)
-
-
-def make_robot_driver(settings: RunSettings, clock: Clock) -> Driver:
-    """The real robot: the IOIO board at `--port` plus the phone bridge and/or an NMEA GPS."""
-    from bt_nav.drivers.ioio import IoioBoard, IoioConfig
-    from bt_nav.drivers.nmea import NmeaGpsReader
-    from bt_nav.drivers.phone import PhoneBridge
-    from bt_nav.drivers.robot import RobotDriver, SensorSource
-
-    ports = robot_ports(settings)
-    sources: list[SensorSource] = []
-    if ports.phone is not None:
-        sources.append(PhoneBridge(ports.phone, clock=clock))
-    if ports.gps_url is not None:
-        sources.append(NmeaGpsReader(ports.gps_url, clock=clock))
-    return RobotDriver(IoioBoard(IoioConfig(url=ports.board_url)), sources, clock=clock)
+    return shorthand_hardware(settings.port, settings.phone, settings.phone_token, settings.gps)
 
 
 def run_trial(
@@ -210,13 +187,15 @@ def run_trial(
 ) -> MissionResult:
     """Run the planned trial and return how it ended.
 
-    The simulator by default; with `driver: ioio` the real robot on the wall clock (never paced).
+    The simulator by default; on the plan's hardware the real robot on the wall clock (never paced).
     `on_end` receives the result on every way out once the mission has started: complete, time limit,
     link lost, and before a fault or an interrupt propagates (to write the summary).
     """
-    if plan.settings.driver == "ioio":
+    if plan.hardware is not None:
+        from bt_nav.drivers.hardware import robot_driver
+
         clock = clock or WallClock()
-        driver = driver or make_robot_driver(plan.settings, clock)
+        driver = driver or robot_driver(plan.hardware, clock)
     clock = clock or make_clock(plan.speedup)
     root = plan.mission.build_tree()
     loop = build_loop(plan, driver or make_sim_driver(plan, clock, root), clock, root, observers)
@@ -266,7 +245,7 @@ class TrialLog:
         self.run_dir = run_dir
         self.plan = plan
         write_run_info(run_dir, plan.mission, plan.settings, plan.describe())
-        times = TimeBase(wall_clock=plan.settings.driver == "ioio")
+        times = TimeBase(wall_clock=plan.hardware is not None)
         self.events = EventsWriter(run_dir / EVENTS_FILE, plan.waypoints)
         self.track = TrackWriter(run_dir, plan.waypoints, times)
         metadata = {"mission": plan.mission.name, "seed": str(plan.seed), "world": str(plan.world)}

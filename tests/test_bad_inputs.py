@@ -258,11 +258,11 @@ CASES: dict[str, Case] = {
     ),
     "phone_token_too_short": Case(
         _run_on_robot("127.0.0.1:5760", "abc"),
-        "error: phone.token: Expected a token of 8..64 bytes, actually: 3 (got 'abc')",
+        "error: --phone-token: Expected a token of 8..64 bytes, actually: 3",
     ),
     "phone_port_out_of_range": Case(
         _run_on_robot("127.0.0.1:99999", "abcdefgh"),
-        "error: phone.port: Input should be less than or equal to 65535 (got 99999)",
+        "error: --phone: Expected HOST:PORT with a port in 0..65535, actually: '127.0.0.1:99999'",
     ),
     "out_is_a_file": Case(
         ("run", "{mission}", "--world", "{straight}", "--no-live", "--out", "{tmp}/taken"),

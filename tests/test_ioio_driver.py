@@ -7,6 +7,7 @@ skipped on real hardware; the rest run on both.
 from __future__ import annotations
 
 import datetime as dt
+import errno
 import logging
 import os
 import threading
@@ -23,7 +24,7 @@ from bt_nav.clock import WallClock
 from bt_nav.drivers import ioio_protocol as proto
 from bt_nav.drivers.ioio import IoioBoard, IoioConfig, LinkState
 from bt_nav.drivers.phone import PhoneBridge, PhoneBridgeConfig
-from bt_nav.drivers.robot import RobotDriver
+from bt_nav.drivers.robot import IoioSonars, RobotDriver, SensorRoles
 from bt_nav.errors import DriverError, DriverTimeout, LinkDown
 from bt_nav.testing.fake_ioio import FakeIoioBoard
 from bt_nav.testing.fake_phone import FakeBridgePhone
@@ -147,6 +148,47 @@ def test_link_loss_goes_neutral_and_refuses_commands(
 
 
 @needs_fake
+@pytest.mark.filterwarnings("error::pytest.PytestUnhandledThreadExceptionWarning")
+def test_an_os_error_from_the_port_ends_the_session_as_a_link_drop(
+    config: IoioConfig, fake: FakeIoioBoard, monkeypatch: pytest.MonkeyPatch, caplog: pytest.LogCaptureFixture
+) -> None:
+    """A pty whose board end closed fails `in_waiting` with a bare OSError, which pyserial's reader misses."""
+    dead = threading.Event()
+    open_port = serial.serial_for_url
+
+    def port_that_dies(url: str, **kwargs: object) -> serial.SerialBase:
+        port = open_port(url, **kwargs)
+        base = type(port)
+
+        class DeadPty(base):  # type: ignore[misc,valid-type]
+            @property
+            def in_waiting(self) -> int:
+                if dead.is_set():
+                    raise OSError(errno.EIO, "Input/output error")
+                return int(base.in_waiting.fget(self))
+
+        port.__class__ = DeadPty
+        return port
+
+    monkeypatch.setattr(serial, "serial_for_url", port_that_dies)
+    board = IoioBoard(config)
+    board.open()
+    try:
+        board.set_pulses(1700, 1500)
+        board.sync()
+        with caplog.at_level(logging.WARNING):
+            dead.set()  # the reader's next look at the port fails (the fake reports its sonars every 10 ms)
+            assert wait_for(lambda: board.state is LinkState.LOST)
+        assert board.commanded_us == (1500, 1500)
+        assert any("link lost: [Errno 5] Input/output error" in r.getMessage() for r in caplog.records)
+        with pytest.raises(LinkDown, match="not ready"):
+            board.set_pulses(1600, 1500)
+    finally:
+        board.close()
+    assert board.state is LinkState.CLOSED
+
+
+@needs_fake
 def test_a_board_that_loses_power_is_set_up_again_on_its_return(tmp_path, caplog) -> None:  # type: ignore[no-untyped-def]
     fake = FakeIoioBoard(link_path=tmp_path / "rfcomm0")
     fake.start()
@@ -185,6 +227,7 @@ def test_a_soft_close_from_the_board_sends_neutral_before_anything_else(
 
 
 @needs_fake
+@pytest.mark.filterwarnings("error::pytest.PytestUnhandledThreadExceptionWarning")  # the hang-up's OSError
 def test_a_clean_close_against_a_board_that_hangs_up_logs_no_link_loss(
     caplog: pytest.LogCaptureFixture,
 ) -> None:
@@ -329,19 +372,22 @@ def test_doctor_reports_an_unreachable_board_in_one_line() -> None:
 @needs_fake
 def test_robot_driver_reads_phone_sensors_with_true_heading(config: IoioConfig, fake: FakeIoioBoard) -> None:
     bridge = PhoneBridge(PhoneBridgeConfig(token="robot-token", port=0))
-    driver = RobotDriver(IoioBoard(config), [bridge], survey_date=dt.date(2026, 6, 1))
+    board = IoioBoard(config)
+    sensors = SensorRoles(gps=bridge, heading=bridge, camera=bridge, sonar=IoioSonars(board))
+    driver = RobotDriver(board, sensors, survey_date=dt.date(2026, 6, 1))
     driver.setup()
     try:
         phone = FakeBridgePhone(bridge.address, "robot-token")
         phone.send_gps(33.6456, -117.8428, 4.0)  # Irvine: declination about +11.2 deg
         phone.send_heading(350.0)
         assert wait_for(lambda: driver.read().heading is not None)
-        phone.close()
         first, second = driver.read(), driver.read()
         assert first.heading is not None and first.heading.magnetic_deg == pytest.approx(350.0)
         assert first.heading.true_deg == pytest.approx(350.0 + 11.2 - 360.0, abs=0.5)
         assert first.gps is not None and second.gps is not None
         assert second.gps.fresh is False  # the same fix, held
+        phone.close()  # the session ends: its fix and heading go with it
+        assert wait_for(lambda: (snapshot := driver.read()).gps is None and snapshot.heading is None)
     finally:
         driver.close()
     assert fake.pulse_us(3) in (1500.0, None)

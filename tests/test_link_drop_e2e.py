@@ -24,6 +24,9 @@ from bt_nav.testing.fake_ioio import FakeIoioBoard, PwmSample
 from bt_nav.testing.sim_rig import SimulatedRobotRig
 from bt_nav.tree import create_mission_tree
 
+pytestmark = pytest.mark.filterwarnings("error::pytest.PytestUnhandledThreadExceptionWarning")
+"""The board's death must end its reader thread as a lost port, never kill it with an unhandled error."""
+
 ROUTE = "encinitas_community_park"
 SPEEDUP = 25.0
 GRACE_S = 2.0 * SPEEDUP  # the robot's 2 s, in clock seconds

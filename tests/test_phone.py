@@ -12,6 +12,7 @@ import pytest
 
 from bt_nav.clock import SimClock
 from bt_nav.drivers import phone
+from bt_nav.drivers.sources import CompassReading
 from bt_nav.errors import DriverError, DriverTimeout
 from bt_nav.testing.fake_phone import FakeBridgePhone, FakeLabPhone, encode_argb
 from bt_nav.testing.polling import wait_for
@@ -155,14 +156,14 @@ def test_bridge_exposes_latest_fix_heading_and_frame(bridge: phone.PhoneBridge) 
         client.send_heading(-10.0)
         client.send_camera(image)
         assert wait_for(lambda: bridge.latest_camera() is not None)
+        fix = bridge.latest_gps()
+        heading = bridge.latest_heading()
+        frame = bridge.latest_camera()
     finally:
         client.close()
-    fix = bridge.latest_gps()
-    heading = bridge.latest_heading()
-    frame = bridge.latest_camera()
     assert fix is not None and (fix.lat_deg, fix.lon_deg, fix.accuracy_m) == (33.6456, -117.8428, 3.5)
     assert fix.time_s == 5.0 and fix.fresh
-    assert heading is not None and heading.magnetic_deg == pytest.approx(350.0)
+    assert heading is not None and heading == CompassReading(350.0, "magnetic", 5.0)
     assert frame is not None
     np.testing.assert_array_equal(frame.image_rgb, image)
 
@@ -201,10 +202,11 @@ def test_bridge_stale_fix_is_marked() -> None:
         client = FakeBridgePhone(server.address, TOKEN)
         client.send_gps(1.0, 2.0)
         assert wait_for(lambda: server.latest_gps() is not None)
-        client.close()
-        clock.advance(3.0)
+        clock.advance(3.0)  # the session goes on (silence_timeout_s is 5 s); its fix ages
         fix = server.latest_gps()
         assert fix is not None and not fix.fresh
+        client.close()
+        assert wait_for(lambda: server.latest_gps() is None)  # the session's end drops it
     finally:
         server.close()
 

@@ -5,9 +5,11 @@ from __future__ import annotations
 import logging
 import math
 import socket
+import struct
 import threading
 from collections.abc import Iterator
 
+import numpy as np
 import py_trees
 import pytest
 from py_trees.common import Access, Status
@@ -18,6 +20,7 @@ from bt_nav.blackboard.mission import MissionState, Waypoint
 from bt_nav.blackboard.sensors import SensorSnapshot
 from bt_nav.clock import Clock, SimClock, WallClock
 from bt_nav.drivers import phone
+from bt_nav.drivers.sources import CompassReading
 from bt_nav.runner import ControlLoop
 from bt_nav.testing.fake_phone import FakeBridgePhone
 from bt_nav.testing.polling import wait_for
@@ -244,6 +247,85 @@ def test_silent_session_times_out_and_is_logged(
     assert any("went quiet: nothing for 5 s" in m for m in _messages(caplog))
 
 
+# --- a session's end drops its readings -----------------------------------------------------------
+
+
+def _stream_everything(client: FakeBridgePhone, bridge: phone.PhoneBridge) -> None:
+    client.send_gps(33.5, -117.5, 4.0)
+    client.send_heading(90.0)
+    client.send_camera(np.zeros((4, 6, 3), dtype=np.uint8))
+    assert wait_for(lambda: None not in _readings(bridge))
+
+
+def _readings(bridge: phone.PhoneBridge) -> tuple[object, object, object]:
+    return bridge.latest_gps(), bridge.latest_heading(), bridge.latest_camera()
+
+
+@pytest.mark.parametrize("how", ["closed by the phone", "connection reset", "bad input"])
+def test_a_session_that_ends_drops_fix_heading_and_frame_within_0_2_s(
+    bridge: phone.PhoneBridge, how: str
+) -> None:
+    sock = socket.create_connection(bridge.address)
+    try:
+        messages = [
+            phone.BridgeHello(TOKEN),
+            phone.BridgeGps(33.5, -117.5, 4.0),
+            phone.BridgeHeading(90.0),
+            phone.BridgeCamera(2, 1, bytes(6)),
+        ]
+        sock.sendall(b"".join(phone.encode_bridge(message) for message in messages))
+        assert wait_for(lambda: None not in _readings(bridge))
+        wall = WallClock()
+        if how == "closed by the phone":
+            sock.close()
+        elif how == "connection reset":
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0))
+            sock.close()  # linger 0: an RST, the bridge's recv fails
+        else:
+            sock.sendall(phone.encode_bridge(phone.BridgeHello(TOKEN)))  # a second HELLO: dropped
+        assert wait_for(lambda: _readings(bridge) == (None, None, None), timeout_s=0.2)
+        assert wall.now() < 0.2 and not bridge.connected
+    finally:
+        sock.close()
+
+
+def test_a_silent_session_drops_its_readings_when_it_times_out(
+    sim_clock: SimClock, bridge: phone.PhoneBridge
+) -> None:
+    client = FakeBridgePhone(bridge.address, TOKEN)
+    try:
+        _stream_everything(client, bridge)
+        sim_clock.advance(5.1)  # past silence_timeout_s: the fix is stale, then gone with the session
+        assert wait_for(lambda: _readings(bridge) == (None, None, None), timeout_s=0.2)
+    finally:
+        client.close()
+
+
+def test_a_newer_session_keeps_the_readings_of_the_one_it_replaces(bridge: phone.PhoneBridge) -> None:
+    older = FakeBridgePhone(bridge.address, TOKEN)
+    newer: FakeBridgePhone | None = None
+    try:
+        _stream_everything(older, bridge)
+        held = _readings(bridge)
+        newer = FakeBridgePhone(bridge.address, TOKEN)
+        assert wait_for(lambda: bridge.sessions == 2) and older.closed_by_peer()
+        assert _readings(bridge) == held  # the phone carries on in its new session
+    finally:
+        older.close()
+        if newer is not None:
+            newer.close()
+
+
+def test_closing_the_bridge_drops_the_readings(bridge: phone.PhoneBridge) -> None:
+    client = FakeBridgePhone(bridge.address, TOKEN)
+    try:
+        _stream_everything(client, bridge)
+        bridge.close()
+        assert _readings(bridge) == (None, None, None)
+    finally:
+        client.close()
+
+
 # --- field checks -----------------------------------------------------------------------------------
 
 
@@ -297,11 +379,11 @@ def test_rejected_values_are_logged_once_per_run_and_never_reach_the_robot(
             client.send_gps(33.5, -117.5, 4.0)  # the session goes on
             client.send_heading(-90.0)
             assert wait_for(lambda: bridge.latest_heading() is not None)
+            fix, heading = bridge.latest_gps(), bridge.latest_heading()
     finally:
         client.close()
-    fix, heading = bridge.latest_gps(), bridge.latest_heading()
     assert fix is not None and (fix.lat_deg, fix.lon_deg) == (33.5, -117.5)
-    assert heading is not None and heading.magnetic_deg == 270.0
+    assert heading == CompassReading(270.0, "magnetic", 100.0)
     rejections = [m for m in _messages(caplog) if "rejected a message" in m]
     assert len(rejections) == 2 and "(0, 0)" in rejections[0] and "1e+30" in rejections[1]
     assert bridge.errors == 0

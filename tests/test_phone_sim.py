@@ -3,18 +3,20 @@
 from __future__ import annotations
 
 import re
+import threading
 from collections.abc import Iterator
 
 import pytest
 from typer.testing import CliRunner
 
 from bt_nav.blackboard.command import MotorCommand
+from bt_nav.blackboard.sensors import GpsFix
 from bt_nav.cli.main import app
 from bt_nav.cli.phone_sim import SimulatedPhone
 from bt_nav.clock import SimClock, WallClock
 from bt_nav.drivers.ioio import IoioBoard, IoioConfig
 from bt_nav.drivers.phone import PhoneBridge, PhoneBridgeConfig
-from bt_nav.drivers.robot import RobotDriver
+from bt_nav.drivers.robot import RobotDriver, SensorRoles
 from bt_nav.drivers.sim import SimDriver
 from bt_nav.errors import ConfigError
 from bt_nav.testing.fake_ioio import FakeIoioBoard
@@ -60,21 +62,22 @@ def test_fixes_and_headings_of_the_sim_robot_reach_the_bridge(
             phone.step()
         reference.clock.sleep_until(clock.now())
         assert wait_for(lambda: bridge.latest_gps() is not None and bridge.latest_heading() is not None)
+        fix, heading = bridge.latest_gps(), bridge.latest_heading()  # before the session ends and drops them
     finally:
         phone.close()
     expected = reference.read()
-    fix, heading = bridge.latest_gps(), bridge.latest_heading()
     assert expected.gps is not None and expected.heading is not None
     assert fix is not None and (fix.lat_deg, fix.lon_deg) == (expected.gps.lat_deg, expected.gps.lon_deg)
-    assert heading is not None and heading.magnetic_deg == pytest.approx(
-        expected.heading.magnetic_deg, abs=1e-4
-    )
+    assert heading is not None and heading.north == "magnetic"
+    assert heading.heading_deg == pytest.approx(expected.heading.magnetic_deg, abs=1e-4)
     assert (phone.sent_fixes, bridge.sessions, bridge.rejected, bridge.errors) == (1, 1, 0, 0)
 
 
 def test_the_robot_path_drives_the_sim_robot_and_sees_it_move(board: FakeIoioBoard, clock: SimClock) -> None:
     bridge = PhoneBridge(PhoneBridgeConfig(token=TOKEN, port=0), clock=clock)
-    robot = RobotDriver(IoioBoard(IoioConfig(url=board.port)), [bridge], clock=clock)
+    robot = RobotDriver(
+        IoioBoard(IoioConfig(url=board.port)), SensorRoles(gps=bridge, heading=bridge), clock=clock
+    )
     robot.setup()  # opens the board and starts the bridge
     phone = _phone(bridge, board, clock)
     try:
@@ -125,17 +128,28 @@ def test_the_phone_reconnects_when_the_bridge_restarts(board: FakeIoioBoard, clo
 def test_cli_streams_to_a_bridge_and_names_the_board() -> None:
     server = PhoneBridge(PhoneBridgeConfig(token=TOKEN, port=0), clock=WallClock())
     server.start()
+    fixes: list[GpsFix] = []
+
+    def fix_seen() -> bool:
+        fix = server.latest_gps()
+        if fix is not None:
+            fixes.append(fix)
+        return fix is not None
+
+    watcher = threading.Thread(target=wait_for, args=(fix_seen, 10.0), daemon=True)
+    watcher.start()  # while the command runs: its session's fix is dropped when the command ends
     try:
         args = ["phone-sim", "--port", str(server.address[1]), "--token", TOKEN, "--duration-s", "1.3"]
         result = CliRunner().invoke(app, args)
-        fix = server.latest_gps()
+        watcher.join(timeout=10.0)
+        assert wait_for(lambda: server.latest_gps() is None)
         sessions, rejected = server.sessions, server.rejected
     finally:
         server.close()
     assert result.exit_code == 0, result.output
     assert "simulated IOIO board on /dev/" in result.output
     assert re.search(r"sent [1-9]\d* fixes", result.output)
-    assert fix is not None and fix.lat_deg == pytest.approx(33.0337, abs=0.001)
+    assert fixes and fixes[0].lat_deg == pytest.approx(33.0337, abs=0.001)
     assert (sessions, rejected) == (1, 0)
 
 

@@ -18,7 +18,13 @@ def run(
         str | None,
         typer.Option(help="Simulated speed: 1x, 10x, any Nx, or max (as fast as it goes; default)."),
     ] = None,
-    driver: Annotated[str | None, typer.Option(help="sim (default) or ioio.")] = None,
+    driver: Annotated[
+        str | None, typer.Option(help="sim (default) or ioio (with --port and --phone/--gps).")
+    ] = None,
+    hardware: Annotated[
+        Path | None,
+        typer.Option(help="Hardware file: the robot's motors and sensor sources (docs/hardware.md)."),
+    ] = None,
     live: Annotated[
         bool | None, typer.Option("--live/--no-live", help="Live tree view on a terminal.")
     ] = None,
@@ -54,9 +60,9 @@ def run(
     from bt_nav.view.progress import MissionProgress
 
     settings = resolve_settings(
-        world=world, serotonin=serotonin, seed=seed, speed=speed, driver=driver, live=live, out=out,
-        rate_hz=rate_hz, time_limit_s=time_limit_s, port=port, phone=phone, phone_token=phone_token, gps=gps,
-        link_grace_s=link_grace_s,
+        world=world, serotonin=serotonin, seed=seed, speed=speed, driver=driver, hardware=hardware,
+        live=live, out=out, rate_hz=rate_hz, time_limit_s=time_limit_s, port=port, phone=phone,
+        phone_token=phone_token, gps=gps, link_grace_s=link_grace_s,
     )  # fmt: skip
     plan = plan_trial(load_mission(mission_file), settings)
     run_dir = settings.out or default_run_dir(plan)

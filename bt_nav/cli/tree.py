@@ -1,4 +1,4 @@
-"""`bt-nav validate`, `bt-nav tree show|dump|export|import` and `bt-nav schema`: mission files, unrun.
+"""`bt-nav validate`, `bt-nav tree show|dump|export|import` and `bt-nav schema`: mission and hardware files.
 
 Problems print one per line on stderr, compiler-style (`file:line:column: message`), and exit 2.
 """
@@ -45,6 +45,13 @@ class ShowFormat(StrEnum):
     SVG = "svg"
 
 
+class SchemaKind(StrEnum):
+    """Which file format `schema` describes."""
+
+    MISSION = "mission"
+    HARDWARE = "hardware"
+
+
 class ExportFormat(StrEnum):
     """What `tree export` writes: BehaviorTree.CPP v4 XML, which Groot2 opens."""
 
@@ -86,10 +93,13 @@ def _write(text: str, output: Path | None) -> None:
 
 
 def validate(
-    files: Annotated[list[Path], typer.Argument(help="Mission or subtree files.", show_default=False)],
+    files: Annotated[
+        list[Path], typer.Argument(help="Mission, subtree or hardware files.", show_default=False)
+    ],
     root: RootOption = None,
 ) -> None:
-    """Check mission files (and .pt checkpoints); print every problem as `file:line:column: message`."""
+    """Check mission and hardware files (and .pt checkpoints); each problem as `file:line:col: message`."""
+    from bt_nav.drivers.hardware_file import is_hardware_file, load_hardware
     from bt_nav.missions import load_tree
     from bt_nav.policies.checkpoint import validate_checkpoint
 
@@ -98,6 +108,8 @@ def validate(
         try:
             if path.suffix == ".pt":
                 validate_checkpoint(path)
+            elif is_hardware_file(path):
+                load_hardware(path)
             else:
                 load_tree(path, root)
         except BtNavError as error:
@@ -173,8 +185,17 @@ def import_(
     _write(dump_tree(spec), output)
 
 
-def schema() -> None:
-    """Print the JSON Schema of mission files (for yaml-language-server and other editors)."""
+def schema(
+    kind: Annotated[
+        SchemaKind, typer.Argument(help="Which files: mission or hardware.")
+    ] = SchemaKind.MISSION,
+) -> None:
+    """Print the JSON Schema of mission (or hardware) files, for yaml-language-server and other editors."""
+    if kind is SchemaKind.HARDWARE:
+        from bt_nav.drivers.hardware_file import hardware_json_schema
+
+        typer.echo(json.dumps(hardware_json_schema(), indent=2))
+        return
     from bt_nav.missions import default_registry, mission_json_schema
 
     typer.echo(json.dumps(mission_json_schema(default_registry()), indent=2))

@@ -1,14 +1,14 @@
 """IOIO-OTG client over pyserial: RC pulses out, sonar voltages in, and a failsafe watchdog.
 
 The port is picked by URL (`/dev/ttyACM0`, `/dev/rfcomm0`, `socket://host:port`, a fake board's
-pty). `IoioBoard` only wires three parts: a pyserial `ReaderThread` whose `BoardFraming` protocol
-turns the port's bytes into board messages, a timer thread (the watchdog's clock), and the pure
-`ioio_session.IoioSession` that decides everything: each event goes through it under one lock and its
-actions (send, log, reopen the port, answer a waiting caller) are performed in order. So the link's
-guarantees are the session's: `set_pulses` raises `LinkDown` at once while the link is down, setup
-runs again on every new session, a lost port is reopened, the outputs go neutral half a second after
-the last command, every stop is logged before its neutral pulses leave, and `commanded_us` is always
-what the board was last told.
+pty). `IoioBoard` only wires three parts: a pyserial `ReaderThread` (`BoardReader`, which also ends
+on an `OSError` from the port) whose `BoardFraming` protocol turns the port's bytes into board
+messages, a timer thread (the watchdog's clock), and the pure `ioio_session.IoioSession` that
+decides everything: each event goes through it under one lock and its actions (send, log, reopen the
+port, answer a waiting caller) are performed in order. So the link's guarantees are the session's:
+`set_pulses` raises `LinkDown` at once while the link is down, setup runs again on every new session,
+a lost port is reopened, the outputs go neutral half a second after the last command, every stop is
+logged before its neutral pulses leave, and `commanded_us` is always what the board was last told.
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ from bt_nav.drivers.ioio_protocol import ADC_MAX
 from bt_nav.drivers.ioio_session import IoioSession
 from bt_nav.errors import DriverError, DriverTimeout, LinkDown
 
-__all__ = ["BoardFraming", "BoardIds", "IoioBoard", "IoioConfig", "LinkState", "SonarInches"]
+__all__ = ["BoardFraming", "BoardIds", "BoardReader", "IoioBoard", "IoioConfig", "LinkState", "SonarInches"]
 
 log = logging.getLogger(__name__)
 
@@ -84,6 +84,27 @@ class BoardFraming(serial.threaded.Protocol):  # type: ignore[misc]  # pyserial 
     def connection_lost(self, exc: BaseException | None) -> None:
         """The reader stopped: hand on why."""
         self._on_lost(exc)
+
+
+class BoardReader(serial.threaded.ReaderThread):  # type: ignore[misc]  # pyserial ships no types
+    """pyserial's `ReaderThread`, which also ends as on a lost port when the port raises `OSError`.
+
+    pyserial's loop catches only `SerialException`, but a pty whose board end closed fails
+    `in_waiting` with a bare `OSError` (EIO): the thread would die without `connection_lost`, so the
+    session would never hear of the loss (a closing host then waits out its SOFT_CLOSE timeout).
+    """
+
+    protocol: BoardFraming | None
+
+    def run(self) -> None:
+        """Read until the port fails or the reader is stopped; an `OSError` ends it as a lost port."""
+        try:
+            super().run()
+        except OSError as error:  # raised from the port, outside pyserial's handler: finish as it does
+            self.alive = False
+            protocol, self.protocol = self.protocol, None
+            if protocol is not None:
+                protocol.connection_lost(error)
 
 
 class IoioBoard:
@@ -330,7 +351,7 @@ class IoioBoard:
                     lambda exc: self._lost(generation, exc),
                 )
 
-            self._reader = serial.threaded.ReaderThread(port, framing)
+            self._reader = BoardReader(port, framing)
             self._reader.name = f"ioio-reader {self.port}"
             self._handle(ev.PortOpened())
         self._reader.start()

@@ -7,12 +7,14 @@ from pydantic import BaseModel, ConfigDict, Field
 from bt_nav.drivers.ioio_protocol import NUM_PINS
 
 
-class IoioConfig(BaseModel):
-    """Link, pin map, pulses and timeouts of the IOIO board; defaults are the lab's robot (§5)."""
+class IoioWiring(BaseModel):
+    """Pin map, pulses and timeouts of an IOIO board, without its link; defaults are the lab's robot.
+
+    A hardware file's `motors: {ioio: URL, ...}` takes these fields beside the URL.
+    """
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    url: str = Field(description="pyserial URL of the board: a device path, socket://, a pty.")
     baudrate: int = Field(115200, gt=0, description="Baud rate (ignored by USB CDC and ptys).")
     interface_id: str = Field("IOIO0005", min_length=8, max_length=8)
     throttle_pin: int = Field(3, ge=0, lt=NUM_PINS)
@@ -35,3 +37,9 @@ class IoioConfig(BaseModel):
         0.0, ge=0, description="A command waits this long for setup, then raises LinkDown (0: at once)."
     )
     reconnect_interval_s: float = Field(0.25, gt=0, description="Retry period of a lost port.")
+
+
+class IoioConfig(IoioWiring):
+    """Link, pin map, pulses and timeouts of the IOIO board; defaults are the lab's robot."""
+
+    url: str = Field(description="pyserial URL of the board: a device path, socket://, a pty.")

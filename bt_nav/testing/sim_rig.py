@@ -11,11 +11,12 @@ import math
 from pathlib import Path
 
 from bt_nav.blackboard.command import PULSE_NEUTRAL_US, MotorCommand
-from bt_nav.blackboard.sensors import CameraFrame, GpsFix, Heading, SensorSnapshot, SonarRanges
+from bt_nav.blackboard.sensors import CameraFrame, GpsFix, SensorSnapshot, SonarRanges
 from bt_nav.clock import Clock
 from bt_nav.drivers.ioio import IoioBoard, IoioConfig
-from bt_nav.drivers.robot import RobotDriver
+from bt_nav.drivers.robot import IoioSonars, RobotDriver, SensorRoles
 from bt_nav.drivers.sim import SimDriver
+from bt_nav.drivers.sources import CompassReading
 from bt_nav.testing.fake_ioio import FakeIoioBoard
 
 NO_ECHO_IN = 254.0
@@ -50,9 +51,10 @@ class _SimulatedPhone:
         """The simulator's latest fix."""
         return self.snapshot.gps if self.snapshot else None
 
-    def latest_heading(self) -> Heading | None:
-        """The simulator's compass (its true heading is recomputed by the robot driver)."""
-        return self.snapshot.heading if self.snapshot else None
+    def latest_heading(self) -> CompassReading | None:
+        """The simulator's magnetic compass (the robot driver adds the declination)."""
+        heading = self.snapshot.heading if self.snapshot else None
+        return CompassReading(heading.magnetic_deg, "magnetic", heading.time_s) if heading else None
 
     def latest_camera(self) -> CameraFrame | None:
         """The simulator's camera frame, if one is attached."""
@@ -81,7 +83,10 @@ class SimulatedRobotRig:
         self.config = (config or IoioConfig(url=port)).model_copy(update={"url": port})
         self.phone = _SimulatedPhone()
         self.board = IoioBoard(self.config)
-        self.robot = RobotDriver(self.board, [self.phone], clock=clock, survey_date=sim.simulation.world.date)
+        sensors = SensorRoles(
+            gps=self.phone, heading=self.phone, camera=self.phone, sonar=IoioSonars(self.board)
+        )
+        self.robot = RobotDriver(self.board, sensors, clock=clock, survey_date=sim.simulation.world.date)
 
     def setup(self) -> None:
         """Handshake with the fake board; outputs neutral."""

@@ -5,7 +5,10 @@ Built for hostile networks (docs/phone_protocol.md): one thread multiplexes ever
 whole handshake and may send at most one maximal HELLO before it; at most `max_pending` connections
 wait unauthenticated (the oldest is dropped for a newcomer). One authenticated session at a time:
 the newest replaces the older, and a session silent for `silence_timeout_s` is closed. Values that
-fail `field_problem` are rejected with a logged reason and never reach the robot.
+fail `field_problem` are rejected with a logged reason and never reach the robot. When the session
+ends (closed, failed, silent, or the bridge closing) its fix, heading and frame are dropped at once,
+so the robot stops in the next tick instead of driving on a held fix until it ages out; a newer
+session that replaces it keeps them, since that phone carries on.
 """
 
 from __future__ import annotations
@@ -18,9 +21,9 @@ import threading
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Field
 
-from bt_nav.blackboard.sensors import CameraFrame, GpsFix, Heading
+from bt_nav.blackboard.sensors import CameraFrame, GpsFix
 from bt_nav.clock import Clock, WallClock
 from bt_nav.drivers.phone.protocol import (
     DEFAULT_MAX_PAYLOAD_BYTES,
@@ -32,8 +35,10 @@ from bt_nav.drivers.phone.protocol import (
     BridgeHello,
     BridgeMessage,
     BridgeParser,
+    BridgeToken,
     field_problem,
 )
+from bt_nav.drivers.sources import CompassReading
 from bt_nav.errors import DriverError
 
 log = logging.getLogger(__name__)
@@ -50,7 +55,9 @@ class PhoneBridgeConfig(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    token: str = Field(description=f"Shared secret, {MIN_TOKEN_BYTES}..{MAX_TOKEN_BYTES} bytes of UTF-8.")
+    token: BridgeToken = Field(
+        description=f"Shared secret, {MIN_TOKEN_BYTES}..{MAX_TOKEN_BYTES} bytes of UTF-8."
+    )
     host: str = Field("127.0.0.1", description="Bind address; loopback unless told otherwise.")
     port: int = Field(5760, ge=0, le=65535, description="TCP port (0 picks a free one).")
     max_payload_bytes: int = Field(DEFAULT_MAX_PAYLOAD_BYTES, gt=0, le=64 << 20)
@@ -58,16 +65,6 @@ class PhoneBridgeConfig(BaseModel):
     max_pending: int = Field(8, ge=1, le=1024, description="Unauthenticated connections held at once.")
     silence_timeout_s: float = Field(5.0, gt=0, le=3600, description="A session silent this long is closed.")
     stale_after_s: float = Field(2.0, gt=0, description="A fix older than this is not fresh.")
-
-    @field_validator("token")
-    @classmethod
-    def _token_bytes(cls, token: str) -> str:
-        size = len(token.encode("utf-8"))
-        if not MIN_TOKEN_BYTES <= size <= MAX_TOKEN_BYTES:
-            raise ValueError(
-                f"Expected a token of {MIN_TOKEN_BYTES}..{MAX_TOKEN_BYTES} bytes, actually: {size}"
-            )
-        return token
 
 
 @dataclass(eq=False)
@@ -87,9 +84,9 @@ class _Peer:
 
 
 class PhoneBridge:
-    """TCP server for the bridge protocol that keeps the latest GPS fix, heading and frame.
+    """TCP server for the bridge protocol that keeps the latest GPS fix, heading and frame of a session.
 
-    Headings are returned with `true_deg` equal to `magnetic_deg`: the robot driver applies the
+    Headings are the phone's magnetic ones (`north="magnetic"`): the robot driver applies the
     declination, which needs the position.
 
     Args:
@@ -114,7 +111,7 @@ class PhoneBridge:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._gps: GpsFix | None = None
-        self._heading: Heading | None = None
+        self._heading: CompassReading | None = None
         self._camera: CameraFrame | None = None
         self.errors = 0
         self.rejected = 0
@@ -155,18 +152,18 @@ class PhoneBridge:
         log.info("phone bridge: listening on %s:%d", *self.address)
 
     def latest_gps(self) -> GpsFix | None:
-        """The latest fix, with `fresh=False` once older than `stale_after_s`."""
+        """The session's latest fix, with `fresh=False` once older than `stale_after_s`; None without one."""
         fix = self._gps
         if fix is None or self._clock.now() - fix.time_s <= self._config.stale_after_s:
             return fix
         return GpsFix(fix.lat_deg, fix.lon_deg, fix.accuracy_m, fix.time_s, fresh=False)
 
-    def latest_heading(self) -> Heading | None:
-        """The latest compass heading (true_deg still magnetic)."""
+    def latest_heading(self) -> CompassReading | None:
+        """The session's latest magnetic compass heading in [0, 360); None without a session."""
         return self._heading
 
     def latest_camera(self) -> CameraFrame | None:
-        """The latest camera frame."""
+        """The session's latest camera frame; None without a session."""
         return self._camera
 
     def close(self) -> None:
@@ -256,18 +253,17 @@ class PhoneBridge:
         if isinstance(message, BridgeGps):
             self._gps = GpsFix(message.lat_deg, message.lon_deg, message.accuracy_m, now)
         elif isinstance(message, BridgeHeading):
-            heading = message.magnetic_deg % 360.0
-            self._heading = Heading(heading, heading, now)
+            self._heading = CompassReading(message.magnetic_deg % 360.0, "magnetic", now)
         else:
             rgb = np.frombuffer(message.rgb, dtype=np.uint8).reshape(message.height, message.width, 3)
             self._camera = CameraFrame(rgb, now)
 
     def _open_session(self, peer: _Peer) -> None:
         older = self._session
+        peer.session = True
+        self._session = peer  # first: the older session ends replaced, its readings kept for this one
         if older is not None:
             self._end(older, logging.WARNING, f"replaced by a newer session from {peer.name}")
-        peer.session = True
-        self._session = peer
         self.sessions += 1
         log.info("phone bridge: phone %s connected (session %d)", peer.name, self.sessions)
 
@@ -296,13 +292,14 @@ class PhoneBridge:
         self.errors += 1  # after the log, so a reader that sees the count also finds the entry
 
     def _end(self, peer: _Peer, level: int, reason: str, verb: str = "disconnected") -> None:
-        """Log, then forget and close: whoever sees the close or `connected` False also finds the line."""
+        """Log, then forget (a session with its readings) and close: whoever sees it gone finds the line."""
         what = "phone" if peer.session else "connection"
         stats = f" after {self._clock.now() - peer.opened_s:.1f} s, {peer.messages} messages, " \
                 f"{peer.rejected} rejected" if peer.session else ""  # fmt: skip
         log.log(level, "phone bridge: %s %s %s: %s%s", what, peer.name, verb, reason, stats)
         if peer is self._session:
             self._session = None
+            self._gps = self._heading = self._camera = None  # the robot goes neutral in its next tick
         self._peers.remove(peer)
         self._selector.unregister(peer.sock)
         peer.sock.close()

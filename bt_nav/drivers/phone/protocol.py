@@ -12,6 +12,9 @@ import enum
 import math
 import struct
 from dataclasses import dataclass
+from typing import Annotated
+
+from pydantic import AfterValidator
 
 from bt_nav.errors import DriverError
 
@@ -22,6 +25,18 @@ MIN_TOKEN_BYTES = 8
 MAX_TOKEN_BYTES = 64
 HELLO_LIMIT_BYTES = BRIDGE_HEADER.size + MAX_TOKEN_BYTES
 """The most bytes a connection may send before its HELLO is complete (one maximal HELLO)."""
+
+
+def checked_token(token: str) -> str:
+    """The bridge's shared secret, if its UTF-8 length is within bounds (a `ValueError` says why not)."""
+    size = len(token.encode("utf-8"))
+    if not MIN_TOKEN_BYTES <= size <= MAX_TOKEN_BYTES:
+        raise ValueError(f"Expected a token of {MIN_TOKEN_BYTES}..{MAX_TOKEN_BYTES} bytes, actually: {size}")
+    return token
+
+
+BridgeToken = Annotated[str, AfterValidator(checked_token)]
+"""A bridge token field of a pydantic model (the bridge's settings, a hardware file's `bridge:` entry)."""
 MAX_ACCURACY_M = 1000.0
 """A fix whose accuracy estimate is worse than this is rejected."""
 MAX_HEADING_DEG = 360.0
