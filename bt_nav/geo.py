@@ -2,8 +2,8 @@
 
 Geodesics come from GeographicLib's C library (Karney's algorithms, the field's standard) as PROJ ships
 it, through pyproj's `Geod`, and declination from the World Magnetic Model 2025 via pygeomag, as
-DESIGN.md §4 requires: no flat-earth shortcuts. The C solve takes about 1 µs where the pure-Python
-geographiclib takes about 60 µs, and a tree solves one per GPS fix.
+docs/design.md#coordinates-and-navigation requires: no flat-earth shortcuts. The C solve takes about
+1 µs where the pure-Python geographiclib takes about 60 µs, and a tree solves one per GPS fix.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Neuromodulated patience: p(wait|t) from a Bayesian decision model (DESIGN.md §2).
+"""Neuromodulated patience: p(wait|t) from a Bayesian decision model (docs/design.md#the-patience-model).
 
 The robot believes its arrival time is normal(mu, sigma). Its posterior that arrival is still coming,
 P(t), is scaled by a reward prior p that stands for the serotonin level; a softmax of P(t) gives the

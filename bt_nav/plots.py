@@ -15,13 +15,14 @@ import gpxpy
 import numpy as np
 import numpy.typing as npt
 from matplotlib.axes import Axes
+from matplotlib.figure import Figure
 
 from bt_nav.errors import BtNavError
 from bt_nav.figure_style import FigureOutput, paper_style, styled_figure
 from bt_nav.geo import LocalFrame
-from bt_nav.logs import EVENTS_FILE, SUMMARY_JSON, TRACK_GPX, TRIAL_GEOJSON
+from bt_nav.logs import EVENTS_FILE, RUN_JSON, SUMMARY_JSON, TRACK_GPX, TRIAL_GEOJSON
 from bt_nav.patience import PatienceModel
-from bt_nav.sim.render import MapEvent, draw_events, render_world_figure
+from bt_nav.sim.render import MapEvent, RouteMark, draw_events, world_figure
 from bt_nav.sim.world import load_world
 from bt_nav.view.replay import LogEntry, read_log
 
@@ -72,15 +73,21 @@ def _draw_wait(panels: Any, t_max_s: int) -> None:
 
 @dataclass
 class TrialData:
-    """What a run folder says about its trial's geometry.
+    """What a run folder says about its trial: condition, the route it drove and what became of it.
 
     Args:
-        world: The world name from summary.json (None if unknown).
-        route: The world route name (None: the world's default).
-        waypoints: Waypoint (lat, lon, name) in route order.
+        world: The world name from summary.json or run.json (None if unknown).
+        route: The world route name (None: the mission's own waypoints, or the world's default).
+        waypoints: Waypoint (lat, lon, name) of the route the run drove, in route order.
         track: GPS fixes as (lat, lon), in time order.
-        marks: Arrival and skip markers as (kind, lat, lon, label); arrivals go unlabelled on the map,
-            where their waypoint's name already stands.
+        marks: Arrival and skip markers as (kind, lat, lon, label), where the robot was.
+        outcomes: Each waypoint's outcome (``reached``, ``skipped``, ...), in route order; empty if unknown.
+        mission: The mission's name.
+        seed: The trial's seed.
+        serotonin: The serotonin level in [0, 1].
+        reward_prior: The patience model's reward prior p.
+        ending: How the run ended, as the figure's second title line (None before summary.json).
+        start: Where the simulated robot started, (lat, lon) (None: not logged, as on the robot).
     """
 
     world: str | None = None
@@ -88,10 +95,17 @@ class TrialData:
     waypoints: list[tuple[float, float, str]] = field(default_factory=list)
     track: list[LatLon] = field(default_factory=list)
     marks: list[tuple[str, float, float, str]] = field(default_factory=list)
+    outcomes: list[str] = field(default_factory=list)
+    mission: str | None = None
+    seed: int | None = None
+    serotonin: float | None = None
+    reward_prior: float | None = None
+    ending: str | None = None
+    start: LatLon | None = None
 
 
 def load_trial(run_dir: Path) -> TrialData:
-    """Read a run folder: summary.json, trial.geojson or track.gpx, and events.jsonl.
+    """Read a run folder: summary.json (or run.json), trial.geojson or track.gpx, and events.jsonl.
 
     Raises:
         BtNavError: The folder has no events.jsonl, or a file in it is malformed.
@@ -100,7 +114,7 @@ def load_trial(run_dir: Path) -> TrialData:
     if not events_path.is_file():
         raise BtNavError(f"Expected a run folder with '{EVENTS_FILE}', actually: '{run_dir}'")
     trial = TrialData()
-    _read_summary(run_dir / SUMMARY_JSON, trial)
+    _read_summary(run_dir / SUMMARY_JSON, run_dir / RUN_JSON, trial)
     _read_geojson(run_dir / TRIAL_GEOJSON, trial)
     if not trial.track:
         _read_gpx(run_dir / TRACK_GPX, trial)
@@ -115,10 +129,20 @@ def _read_json(path: Path) -> Any:
         raise BtNavError(f"{path}: cannot read: {error}") from error
 
 
-def _read_summary(path: Path, trial: TrialData) -> None:
-    if path.is_file():
-        settings = _read_json(path).get("settings", {})
-        trial.world, trial.route = settings.get("world"), settings.get("route")
+def _read_summary(path: Path, run_info: Path, trial: TrialData) -> None:
+    """The condition from summary.json (or, for a run cut off before it, run.json), and the outcomes."""
+    summary = _read_json(path) if path.is_file() else {}
+    settings = summary.get("settings") or (_read_json(run_info).get("plan", {}) if run_info.is_file() else {})
+    trial.world, trial.route = settings.get("world"), settings.get("route")
+    trial.mission, trial.seed = settings.get("mission"), settings.get("seed")
+    trial.serotonin, trial.reward_prior = settings.get("serotonin"), settings.get("reward_prior")
+    rows = sorted(summary.get("waypoints", []), key=lambda row: row.get("waypoint", 0))
+    trial.outcomes = [str(row.get("outcome")) for row in rows]
+    if "reason" in summary:
+        trial.ending = (
+            f"{summary['reason']} after {summary.get('elapsed_s', 0.0):.0f} s: {summary.get('reached', 0)} "
+            f"of {len(rows)} reached, {summary.get('skipped', 0)} skipped"
+        )
 
 
 def _read_geojson(path: Path, trial: TrialData) -> None:
@@ -128,6 +152,8 @@ def _read_geojson(path: Path, trial: TrialData) -> None:
         kind, coordinates = feature["properties"].get("kind"), feature["geometry"]["coordinates"]
         if kind == "track":
             trial.track = [(lat, lon) for lon, lat in coordinates]
+        elif kind == "true_track" and coordinates:
+            trial.start = (coordinates[0][1], coordinates[0][0])
         elif kind == "waypoint":
             name = feature["properties"].get("name", "")
             trial.waypoints.append((coordinates[1], coordinates[0], name))
@@ -151,6 +177,8 @@ def _read_events(entries: list[LogEntry], trial: TrialData) -> None:
     views = [(entry.t_s, entry.state) for entry in entries if entry.state is not None]
     if views and not trial.waypoints:
         trial.waypoints = [(w.lat_deg, w.lon_deg, w.name) for w in views[-1][1].waypoints]
+    if views and not trial.outcomes:
+        trial.outcomes = [w.outcome for w in views[-1][1].waypoints]
     located = [
         (t_s, state.telemetry.lat_deg, state.telemetry.lon_deg)
         for t_s, state in views
@@ -173,9 +201,11 @@ def _mark_label(kind: str, fields: dict[str, Any]) -> str:
 
 
 def plot_trial(run_dir: Path, path: Path, output: FigureOutput | None = None) -> Path:
-    """Draw a trial over its world map: waypoints, GPS track, arrivals and skips.
+    """Draw a trial over its world map: the route it drove, what became of each waypoint, track, marks.
 
-    Without a known world (no summary.json), the same marks are drawn on plain metre axes.
+    The route is the run folder's (a mission's own waypoints, too); the title names the mission, the
+    serotonin condition, the seed and how the run ended. Without a known world (no summary.json or
+    run.json), the same marks are drawn on plain metre axes.
 
     Args:
         run_dir: The run folder (events.jsonl, and summary.json, trial.geojson or track.gpx if present).
@@ -188,16 +218,52 @@ def plot_trial(run_dir: Path, path: Path, output: FigureOutput | None = None) ->
     Raises:
         BtNavError: The run folder or one of its files cannot be read.
     """
+    with paper_style():
+        return (output or FigureOutput()).save(trial_figure(run_dir), path)
+
+
+def trial_figure(run_dir: Path) -> Figure:
+    """The figure `plot_trial` writes, for a run folder.
+
+    Raises:
+        BtNavError: The run folder or one of its files cannot be read, or it has no waypoints.
+    """
     trial = load_trial(run_dir)
-    if trial.world is not None:
-        world = load_world(trial.world)
-        east, north = _enu(world.frame, trial.track)
-        marks = [
-            MapEvent(kind, *_point_enu(world.frame, lat, lon), "" if kind == "arrival" else label)
-            for kind, lat, lon, label in trial.marks
-        ]
-        return render_world_figure(world, path, trial.route, (east, north), marks, output)
-    return _plot_plain(trial, path, output or FigureOutput())
+    if trial.world is None:
+        return _plain_figure(trial)
+    world = load_world(trial.world)
+    east, north = _enu(world.frame, trial.track)
+    marks = [
+        MapEvent(kind, *_point_enu(world.frame, lat, lon), label) for kind, lat, lon, label in trial.marks
+    ]
+    start = None if trial.start is None else _point_enu(world.frame, *trial.start)
+    return world_figure(
+        world, trial.route, (east, north), marks, waypoints=_route_marks(world.frame, trial) or None,
+        title=_title(world.title, trial), start_enu=start,
+    )  # fmt: skip
+
+
+def _route_marks(frame: LocalFrame, trial: TrialData) -> list[RouteMark]:
+    """The run's waypoints in the world's frame, with their outcomes where the folder has them."""
+    outcomes: list[str | None] = list(trial.outcomes)
+    if len(outcomes) != len(trial.waypoints):
+        outcomes = [None] * len(trial.waypoints)
+    return [RouteMark(name, *_point_enu(frame, lat, lon), outcome)
+            for (lat, lon, name), outcome in zip(trial.waypoints, outcomes, strict=True)]  # fmt: skip
+
+
+def _title(place: str | None, trial: TrialData) -> str:
+    """`encinitas_low at Encinitas Community Park, low serotonin (p = 0.50), seed 25`, then the ending."""
+    mission = trial.mission or "trial"
+    parts = [mission if place is None else f"{mission} at {place}"]
+    if trial.serotonin is not None:
+        level = {0.0: "low", 1.0: "high"}.get(float(trial.serotonin), f"{trial.serotonin:g}")
+        prior = "" if trial.reward_prior is None else f" (p = {trial.reward_prior:.2f})"
+        parts.append(f"{level} serotonin{prior}")
+    if trial.seed is not None:
+        parts.append(f"seed {trial.seed}")
+    head = ", ".join(parts)
+    return head if trial.ending is None else f"{head}\n{trial.ending}"
 
 
 def _enu(frame: LocalFrame, points: list[LatLon]) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
@@ -211,7 +277,7 @@ def _point_enu(frame: LocalFrame, lat: float, lon: float) -> tuple[float, float]
     return float(east), float(north)
 
 
-def _plot_plain(trial: TrialData, path: Path, output: FigureOutput) -> Path:
+def _plain_figure(trial: TrialData) -> Figure:
     if not trial.waypoints:
         raise BtNavError(
             "Expected waypoints in the run folder (trial.geojson or view events), actually: none"
@@ -219,20 +285,24 @@ def _plot_plain(trial: TrialData, path: Path, output: FigureOutput) -> Path:
     frame = LocalFrame(trial.waypoints[0][0], trial.waypoints[0][1])
     with paper_style():
         figure = styled_figure(5.0, 5.0)
-        _draw_plain(figure.add_subplot(), frame, trial)
-        return output.save(figure, path)
+        axes = figure.add_subplot()
+        _draw_plain(axes, frame, trial)
+        axes.set_title(_title(None, trial))
+    return figure
 
 
 def _draw_plain(axes: Axes, frame: LocalFrame, trial: TrialData) -> None:
     east, north = _enu(frame, [(lat, lon) for lat, lon, _ in trial.waypoints])
     axes.plot(east, north, "o--", color="black", markersize=4, linewidth=0.8, label="waypoints")
-    for e, n, (_, _, name) in zip(east, north, trial.waypoints, strict=True):
-        axes.annotate(name, (e, n), xytext=(4, 4), textcoords="offset points")
     if trial.track:
         axes.plot(*_enu(frame, trial.track), color="#2c7bb6", linewidth=1.2, label="GPS track")
-    draw_events(axes, [MapEvent(kind, *_point_enu(frame, lat, lon), "" if kind == "arrival" else label)
-                       for kind, lat, lon, label in trial.marks])  # fmt: skip
     axes.set_aspect("equal")
     axes.set_xlabel("east (m)")
     axes.set_ylabel("north (m)")
+    axes.figure.canvas.draw()  # the size settles before labels are placed
+    events = [MapEvent(kind, *_point_enu(frame, lat, lon), label) for kind, lat, lon, label in trial.marks]
+    names = [
+        (float(e), float(n), name) for e, n, (_, _, name) in zip(east, north, trial.waypoints, strict=True)
+    ]
+    draw_events(axes, events, names)
     axes.legend(loc="best")

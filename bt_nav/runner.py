@@ -1,4 +1,6 @@
-"""The control loop: read sensors -> blackboard -> tick -> command -> driver -> events (DESIGN.md §1).
+"""The control loop: read sensors -> blackboard -> tick -> command -> driver -> events.
+
+The order is docs/design.md#data-flow.
 
 One loop owns that order for every driver, simulated or real, and always leaves the motors stopped:
 on completion, on a time limit, on an exception in any behaviour, and on Ctrl-C. Each tick starts from

@@ -1,4 +1,6 @@
-"""The default mission tree (DESIGN.md §1, §3): obstacle reflex > mission complete > patient navigation.
+"""The default mission tree: obstacle reflex > mission complete > patient navigation.
+
+The rules it implements: docs/design.md#mission-rules.
 
 ```
 Mission (selector, reactive)

@@ -144,16 +144,27 @@ def reads_key(root: py_trees.behaviour.Behaviour, key: str) -> bool:
 
 
 def make_sim_driver(plan: TrialPlan, clock: Clock, root: py_trees.behaviour.Behaviour) -> Driver:
-    """The simulator driver for the plan's world, route start and seed.
+    """The simulator driver for the plan's world, the mission's start (the route's by default) and seed.
 
     The camera (the costliest sensor to simulate) renders only when a behaviour of the tree reads it.
     """
     from bt_nav.drivers.sim import SimDriver
+    from bt_nav.sim.camera import Camera
+    from bt_nav.sim.simulation import Simulation
+    from bt_nav.sim.world import load_world
 
     if plan.world is None:
         raise ConfigError("the simulator needs a world: set `world:` in the mission or pass --world")
-    camera = reads_key(root, keys.CAMERA)
-    return SimDriver.for_world(plan.world, plan.route_name, seed=plan.seed, clock=clock, camera=camera)
+    world = load_world(plan.world)
+    start = plan.mission.start_pose(plan.waypoints)
+    problem = None if start is None else world.extent_problem(start.lat_deg, start.lon_deg)
+    if problem is not None:  # the loader checked the start against the mission's world, not --world's
+        raise ConfigError(f"{plan.mission.source}: `start` with --world {plan.world}: {problem}")
+    pose = None if start is None else world.pose_at(start.lat_deg, start.lon_deg, start.heading_deg)
+    simulation = Simulation(world, plan.route_name, seed=plan.seed, start=pose)
+    if reads_key(root, keys.CAMERA):
+        simulation.camera = Camera(world, seed=simulation.camera_seed)
+    return SimDriver(simulation, clock)
 
 
 def robot_hardware(settings: RunSettings) -> HardwareFile | None:

@@ -220,9 +220,9 @@ CASES: dict[str, Case] = {
     ),
     "mission_far_waypoint": Case(
         _run_mission("mission_far_waypoint.yaml"),
-        "{corpus}/mission_far_waypoint.yaml:6:7: 'route.waypoints[1]' is outside world 'encinitas': position"
-        " (lat -33.856800, lon 151.215300) is 12,086 km from the world's reference point; a world reaches"
-        " at most 5 km from it",
+        "{corpus}/mission_far_waypoint.yaml:6:7: 'route.waypoints[1]' (WP2) is outside world 'encinitas':"
+        " position (lat -33.856800, lon 151.215300) is 12,086 km from the world's reference point; a world"
+        " reaches at most 5 km from it",
     ),
     "mission_far_from_command_line_world": Case(
         ("run", "{mission}", "--world", "encinitas", "--no-live", "--out", "{tmp}/run"),
@@ -263,6 +263,9 @@ CASES: dict[str, Case] = {
     "phone_port_out_of_range": Case(
         _run_on_robot("127.0.0.1:99999", "abcdefgh"),
         "error: --phone: Expected HOST:PORT with a port in 0..65535, actually: '127.0.0.1:99999'",
+    ),
+    "replay_from_negative": Case(
+        ("replay", "{tmp}", "--from", "-5"), "error: Expected `--from` to be a log time >= 0 s, actually: -5"
     ),
     "out_is_a_file": Case(
         ("run", "{mission}", "--world", "{straight}", "--no-live", "--out", "{tmp}/taken"),

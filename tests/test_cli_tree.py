@@ -126,6 +126,17 @@ def test_tree_show_detail_lists_every_parameter_with_defaults(app: typer.Typer) 
     assert next(line for line in lines if "Stop" in line).endswith("Stop")
 
 
+def test_tree_show_detail_gives_patience_timeout_the_patience(app: typer.Typer, tmp_path: Path) -> None:
+    patience = "mu_s=40.0, sigma_s=20.0, beta=50.0, reward_prior={}, serotonin={}, decision_interval_s=1.0"
+    code, out, _ = invoke(app, "tree", "show", "--detail", str(TREES / "encinitas_high.yaml"))
+    assert code == 0
+    line = next(line for line in out.splitlines() if "PatienceTimeout" in line)
+    assert line.endswith(f"PatienceTimeout  ({patience.format(0.95, 1.0)}, mode=paper)")
+    (tmp_path / "sub.yaml").write_text("tree:\n  type: patience_timeout\n  child: {type: go_to_waypoint}\n")
+    code, out, _ = invoke(app, "tree", "show", "--detail", "--format", "mermaid", str(tmp_path / "sub.yaml"))
+    assert code == 0 and "<br/>".join(patience.format(0.5, "null").split(", ")) in out  # defaults: low
+
+
 @pytest.mark.filterwarnings("ignore::DeprecationWarning")  # pyparsing, inside pydot's DOT reader
 def test_tree_show_dot_is_a_graph_of_every_node(app: typer.Typer) -> None:
     spec = load_tree(TREES / "encinitas_low.yaml")

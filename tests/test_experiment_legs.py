@@ -27,7 +27,7 @@ LEGS = [
         ("reached", 30.0),
         ("reached", 50.0),
         ("skipped", 70.0),
-        ("not_targeted", 0.0),
+        ("passed", 0.0),
         ("shortcut", 40.0),
         ("reached", 20.0),
         ("reached", 66.0),

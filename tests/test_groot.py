@@ -2,28 +2,43 @@
 
 from __future__ import annotations
 
+import json
+import re
 import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import Any
 
+import py_trees
 import pytest
 import typer
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from pydantic import Field
 from pydantic_core import PydanticUndefined
 from typer.testing import CliRunner
 
 from bt_nav.cli.tree import register
 from bt_nav.errors import ConfigError, SourceLocation, TreeLoadError
-from bt_nav.missions import NodeKind, NodeSpec, default_registry, dump_tree, load_tree
+from bt_nav.missions import (
+    BlackboardRef,
+    BuildContext,
+    NodeKind,
+    NodeSpec,
+    NodeType,
+    Registry,
+    builtin_registry,
+    default_registry,
+    dump_tree,
+    load_tree,
+)
 from bt_nav.missions.groot import (
     MODEL_TAGS,
     export_groot2,
     groot2_document,
     import_groot2,
-    port_text,
-    port_value,
 )
+from bt_nav.missions.groot_ports import port_text, port_value
+from bt_nav.missions.registry import Params
 
 ROOT = Path(__file__).parents[1]
 TREES = ROOT / "trees"
@@ -63,7 +78,7 @@ def test_export_of_encinitas_low_is_btcpp_v4_with_every_node_type_modelled() -> 
         entry = models[node_type.name]
         assert entry.tag == MODEL_TAGS[node_type.kind]
         ports = {port.get("name"): port for port in entry.findall("input_port")}
-        assert list(ports) == list(node_type.params.model_fields)
+        assert list(ports)[: len(node_type.params.model_fields)] == list(node_type.params.model_fields)
         for name, field in node_type.params.model_fields.items():
             default = ports[name].get("default")
             if field.default in (PydanticUndefined, None):
@@ -81,6 +96,8 @@ FORBIDDEN_IN_NAMES = set(" \t\n\r<>&\"'/\\:*?|.")
 RESERVED_PORTS = {"name", "ID", "_autoremap", "_skipIf", "_successIf", "_failureIf", "_while", "_onSuccess",
                   "_onFailure", "_onHalted", "_post"}  # fmt: skip
 CHILDREN = {"Action": (0, 0), "Condition": (0, 0), "Decorator": (1, 1), "Control": (1, None)}
+PORT_TAGS = ("input_port", "output_port", "inout_port")
+BLACKBOARD_KEY = re.compile(r"(/[A-Za-z_][A-Za-z0-9_]*)+")
 
 
 def model_name_ok(name: str) -> bool:
@@ -102,7 +119,7 @@ def btcpp_problems(text: str) -> list[str]:
         problems.append(f"{len(model_roots)} TreeNodesModel elements")
     models: dict[str, tuple[str, set[str]]] = {}
     for model in model_roots[0] if model_roots else []:
-        ports = {port.get("name", "") for port in model.findall("input_port")}
+        ports = {port.get("name", "") for port in model if port.tag in PORT_TAGS}
         if model.tag not in CHILDREN or not model_name_ok(model.get("ID", "")):
             problems.append(f"bad model <{model.tag} ID={model.get('ID')!r}>")
         problems += [f"bad port name {port!r}" for port in ports if not port_name_ok(port)]
@@ -199,16 +216,109 @@ def test_parameters_of_every_kind_round_trip(tmp_path: Path) -> None:
     yaml_file.write_text(EVERY_VALUE_KIND)
     original = load_tree(yaml_file)
     xml_text = export_groot2(original, "kinds")
-    assert 'steering="{&quot;law&quot;: &quot;proportional&quot;' in xml_text
-    assert 'selected="[&quot;Drive&quot;]"' in xml_text and 'escape_after_s="null"' in xml_text
-    assert btcpp_problems(xml_text) == []
+    assert 'steering="json:{&quot;law&quot;: &quot;proportional&quot;' in xml_text
+    assert 'selected="json:[&quot;Drive&quot;]"' in xml_text and 'escape_after_s="json:null"' in xml_text
+    assert btcpp_problems(xml_text) == [] and convention_problems(xml_text) == []
     (tmp_path / "kinds.xml").write_text(xml_text)
     assert shape(import_groot2(tmp_path / "kinds.xml")) == shape(original)
 
 
+def convention_problems(text: str) -> list[str]:
+    """Values BehaviorTree.CPP v4 would misread: its `convertFromString` and `isBlackboardPointer`, restated.
+
+    Any value that is `{...}` once spaces are stripped is a blackboard entry, so it must hold a key; JSON
+    goes only after `json:`; anything else is read by the port's type, so it holds no JSON but a number or
+    boolean (a JSON `null`, list, mapping or quoted string would arrive as that text). Checked on the
+    tree's node attributes and on the model's port defaults.
+    """
+    root = ET.fromstring(text.encode())
+    nodes = [node for tree in root.findall("BehaviorTree") for node in tree.iter() if node is not tree]
+    values = [(f"<{node.tag}> {key}", value) for node in nodes for key, value in node.attrib.items()]
+    ports = [port for model in root.find("TreeNodesModel") or [] for port in model]
+    values += [(f"port {port.get('name')}", port.get("default", "")) for port in ports]
+    problems: list[str] = []
+    for where, value in values:
+        if where.endswith(" name") or not value:
+            continue
+        stripped = value.strip(" ")
+        if value.startswith("json:"):
+            try:
+                json.loads(value[5:])
+            except ValueError:
+                problems.append(f"{where}: bad JSON after json: {value!r}")
+        elif len(stripped) >= 3 and stripped[0] == "{" and stripped[-1] == "}":
+            if not BLACKBOARD_KEY.fullmatch(stripped[1:-1]):
+                problems.append(f"{where}: {value!r} reads as blackboard entry {stripped[1:-1]!r}")
+        else:
+            try:
+                plain = json.loads(value)
+            except ValueError:
+                continue
+            if not isinstance(plain, bool | int | float):
+                problems.append(f"{where}: JSON {value!r} without json:")
+    return problems
+
+
+class ReadsKey(Params):
+    """A plugin node's parameters: blackboard references, alone and inside JSON."""
+
+    source: BlackboardRef = Field(description="Where to read.")
+    more: list[BlackboardRef] = Field(default_factory=list, description="Further keys.")
+
+
+def registry_reading_keys() -> Registry:
+    def build(p: ReadsKey, name: str, _: Any, __: BuildContext) -> py_trees.behaviour.Behaviour:
+        return py_trees.behaviours.CheckBlackboardVariableExists(name=name, variable_name=p.source.bb)
+
+    registry = builtin_registry()
+    registry.register(NodeType("reads_key", ReadsKey, build, NodeKind.LEAF, "ReadsKey", "Check a key."))
+    return registry
+
+
+def test_blackboard_references_go_out_as_btcpp_blackboard_entries_and_back(tmp_path: Path) -> None:
+    registry = registry_reading_keys()
+    yaml_file = tmp_path / "refs.yaml"
+    yaml_file.write_text(
+        "tree: {type: reads_key, source: {bb: /mission/state}, more: [{bb: /sensors/gps}]}\n"
+    )
+    original = load_tree(yaml_file, registry=registry)
+    xml_text = export_groot2(original, "refs", registry)
+    node = ET.fromstring(xml_text.encode()).find("BehaviorTree/reads_key")
+    assert node is not None and node.get("source") == "{/mission/state}"
+    assert node.get("more") == 'json:[{"bb": "/sensors/gps"}]'
+    assert convention_problems(xml_text) == [] and btcpp_problems(xml_text) == []
+    (tmp_path / "refs.xml").write_text(xml_text)
+    assert shape(import_groot2(tmp_path / "refs.xml", registry)) == shape(original)
+
+
+@pytest.mark.parametrize("path", SHIPPED, ids=[str(p.relative_to(TREES)) for p in SHIPPED])
+def test_every_shipped_tree_follows_btcpp_value_conventions_and_declares_its_data_flow(path: Path) -> None:
+    spec = load_tree(path)
+    root = ET.fromstring(export_groot2(spec, path.stem).encode())
+    assert convention_problems(export_groot2(spec, path.stem)) == []
+    models = {model.get("ID"): model for model in root.find("TreeNodesModel") or []}
+    declared = {
+        (port.get("default") or "").strip("{}")
+        for _, node in spec.walk()
+        for port in models[node.type]
+        if port.get("name") not in node.node_type.params.model_fields
+    }
+    built = spec.build()
+    used = {
+        key for node in built.iterate() for client in node.blackboards for key in client.read | client.write
+    }
+    assert used and declared == used  # every key the tree's behaviours read or write is a port
+    go_to = {port.get("name"): (port.tag, port.get("default")) for port in models["go_to_waypoint"]}
+    assert go_to["sensors_gps"] == ("input_port", "{/sensors/gps}")
+    assert go_to["sensors_heading"] == ("input_port", "{/sensors/heading}")
+    assert go_to["command_motor"] == ("output_port", "{/command/motor}")
+
+
 @pytest.mark.parametrize(
-    "value", ["fast", "20", "true", "null", '"quoted"', "", " x ", 20.0, 3, True, None, ["a"], {"k": 1.5}]
-)
+    "value",
+    ["fast", "20", "true", "null", '"quoted"', "", " x ", "{x y}", " {/a} ", "json:[1]", 20.0, 3, True, None,
+     ["a"], {"k": 1.5}, {"bb": "/mission/state"}, {"bb": "not a key"}],
+)  # fmt: skip
 def test_port_text_reads_back_as_the_same_value(value: object) -> None:
     back = port_value(port_text(value))
     assert back == value and type(back) is type(value)
@@ -278,13 +388,38 @@ def test_bad_xml_is_a_located_error(tmp_path: Path, text: str, expected: str) ->
         ('<BehaviorTree ID="t">\n  <SubTree ID="t"/>\n</BehaviorTree>', "3:3: SubTree cycle: t -> t"),
         ('<include path="other.xml"/>',
          "2:1: unsupported element <include>; expected <BehaviorTree> or <TreeNodesModel>"),
+        ('<BehaviorTree ID="t">\n  <Fallback>\n    <stop/>\n  </Fallback>\n</BehaviorTree>',
+         "3:3: 'Fallback' is BehaviorTree.CPP's node type, not bt_nav's (did you mean selector with"
+         ' memory="true"?)'),
+        ('<BehaviorTree ID="t">\n  <Control ID="ReactiveSequence"><stop/></Control>\n</BehaviorTree>',
+         "3:3: 'ReactiveSequence' is BehaviorTree.CPP's node type, not bt_nav's (did you mean sequence with"
+         ' memory="false"?)'),
+        ('<BehaviorTree ID="t">\n  <go_to_waypoint steering="{&quot;law&quot;: &quot;bang_bang&quot;}"/>\n'
+         "</BehaviorTree>",
+         """3:3: 'steering': '{"law": "bang_bang"}' names a blackboard entry in BehaviorTree.CPP, and"""
+         """ '"law": "bang_bang"' is no blackboard key (/namespace/name); write JSON as json:{...}"""),
+        ('<BehaviorTree ID="t">\n  <go_to_waypoint steering="json:{law"/>\n</BehaviorTree>',
+         "3:3: 'steering': invalid JSON after `json:`: Expecting property name enclosed in double quotes:"
+         " line 1 column 2 (char 1)"),
+        ('<BehaviorTree ID="t">\n  <go_to_waypoint sensors_gps="{/sensors/fix}"/>\n</BehaviorTree>',
+         "3:3: 'sensors_gps' is blackboard key /sensors/gps, which bt_nav does not remap: write"
+         " sensors_gps=\"{/sensors/gps}\" or leave it out, actually: '{/sensors/fix}'"),
     ],
     ids=["unknown type", "bad value", "unknown port", "decorator with two", "text", "no main tree",
-         "subtree cycle", "include"],
+         "subtree cycle", "include", "btcpp fallback", "btcpp reactive sequence", "bare json",
+         "bad json", "remapped data flow"],
 )  # fmt: skip
 def test_invalid_trees_are_located_at_their_element(tmp_path: Path, body: str, expected: str) -> None:
     path = write_xml(tmp_path, body)
     assert problems(path) == [f"{path}:{expected}"]
+
+
+def test_data_flow_ports_at_their_keys_are_read_and_dropped(tmp_path: Path) -> None:
+    body = """<BehaviorTree ID="t">
+    <go_to_waypoint sensors_gps="{/sensors/gps}" command_motor=" {/command/motor} " throttle="slow"/>
+  </BehaviorTree>"""
+    spec = import_groot2(write_xml(tmp_path, body))
+    assert spec.params.model_dump(exclude_unset=True) == {"throttle": "slow"}
 
 
 def test_subtrees_and_the_explicit_form_are_read(tmp_path: Path) -> None:

@@ -250,7 +250,7 @@ EXPECTED: list[tuple[str, list[str]]] = [
         [
             "unknown_top_key.yaml:1:1: missing required key 'route'",
             "unknown_top_key.yaml:3:1: unknown key 'rout' (did you mean 'route'?); known: 'mission', "
-            "'world', 'route', 'patience', 'control', 'robot'",
+            "'world', 'route', 'start', 'patience', 'control', 'robot'",
         ],
     ),
     (

@@ -150,8 +150,8 @@ def test_problems_in_an_included_file_are_located_there(tmp_path: Path) -> None:
 
 
 def test_configured_root_allows_includes_above_the_file(tmp_path: Path) -> None:
-    write(tmp_path, "shared/stop.yaml", "tree: {type: stop}\n")
-    path = write(tmp_path, "missions/m.yaml", HEADER + "tree: {type: subtree, file: ../shared/stop.yaml}\n")
+    write(tmp_path, "common/stop.yaml", "tree: {type: stop}\n")
+    path = write(tmp_path, "missions/m.yaml", HEADER + "tree: {type: subtree, file: ../common/stop.yaml}\n")
     with pytest.raises(TreeLoadError, match="outside the trees' root folder"):
         load_mission(path)
     assert load_mission(path, root=tmp_path).tree_spec.type == "stop"

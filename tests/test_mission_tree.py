@@ -33,6 +33,17 @@ def test_mission_complete_and_stop() -> None:
     assert stop.command.is_neutral
 
 
+def test_mission_complete_counts_reached_and_skipped_waypoints_as_the_telemetry_does() -> None:
+    harness = BehaviourHarness(MissionComplete(), route=line_route(4))
+    harness.mission.mark_reached(1.0)
+    harness.mission.mark_skipped(70.0, 3)  # WP2 skipped, WP3 passed over: the target index is 3
+    assert harness.tick() == Status.FAILURE
+    assert harness.root.feedback_message == "1 reached, 1 skipped"
+    harness.mission.mark_reached(90.0)
+    assert harness.tick() == Status.SUCCESS
+    assert harness.root.feedback_message == "complete: 2 reached, 1 skipped"
+
+
 def test_default_tree_completes_a_route_in_order() -> None:
     harness = BehaviourHarness(
         create_mission_tree(PatienceModel.for_serotonin("low")), route=ROUTE, period_s=1.0
@@ -74,5 +85,5 @@ def test_default_tree_skips_an_unreachable_waypoint_and_reaches_the_shortcut() -
     assert records[0].outcome == WaypointOutcome.SKIPPED
     assert records[shortcut_target].outcome == WaypointOutcome.REACHED
     assert records[shortcut_target].shortcut_target
-    assert all(r.outcome == WaypointOutcome.NOT_TARGETED for r in records[1:shortcut_target])
+    assert all(r.outcome == WaypointOutcome.PASSED for r in records[1:shortcut_target])
     assert len(harness.events_named("skip")) == 1

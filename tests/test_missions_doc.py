@@ -74,3 +74,8 @@ def test_the_full_example_is_the_shipped_encinitas_low(tmp_path: Path) -> None:
               "time_limit_s", "pulses")  # fmt: skip
     assert {f: getattr(documented, f) for f in fields} == {f: getattr(shipped, f) for f in fields}
     assert dump_tree(documented.tree_spec) == dump_tree(shipped.tree_spec)
+
+
+def test_the_shipped_missions_sentence_names_every_shipped_mission() -> None:
+    sentence = DOC.split("The shipped missions are ", 1)[1].split(";", 1)[0]
+    assert set(_CODE.findall(sentence)) == {f"trees/{path.name}" for path in (ROOT / "trees").glob("*.yaml")}

@@ -1,4 +1,4 @@
-"""The patience model against DESIGN.md §2: reference values, quit-time means, invariance, seeds."""
+"""The patience model of docs/design.md#the-patience-model: reference values, means, invariance, seeds."""
 
 from __future__ import annotations
 

@@ -9,7 +9,7 @@ from py_trees.common import Status
 
 from bt_nav.behaviours import PatienceTimeout
 from bt_nav.blackboard import keys
-from bt_nav.blackboard.mission import MissionState
+from bt_nav.blackboard.mission import MissionState, SkipReason
 from bt_nav.patience import PatienceModel
 from bt_nav.testing import BehaviourHarness, tick_until
 from tests.geometry import line_route
@@ -93,6 +93,19 @@ def test_passes_child_success_and_failure_through() -> None:
         harness = BehaviourHarness(PatienceTimeout(child, PatienceModel()), route=ROUTE)
         assert harness.tick() == expected
         py_trees.blackboard.Blackboard.clear()
+
+
+def test_a_give_up_is_marked_in_the_mission_and_a_failing_child_is_not() -> None:
+    harness = BehaviourHarness(PatienceTimeout(py_trees.behaviours.Failure(name="Drive"), PatienceModel()),
+                               route=ROUTE)  # fmt: skip
+    assert harness.tick() == Status.FAILURE
+    assert not harness.mission.patience_ran_out
+    py_trees.blackboard.Blackboard.clear()
+    harness = _decorated("low", period_s=1.0)
+    tick_until(harness, lambda h: h.root.status == Status.FAILURE, max_s=300.0)
+    assert harness.mission.patience_ran_out
+    record = harness.mission.mark_skipped(harness.clock.now(), new_target_index=2)
+    assert record.skip_reason is SkipReason.PATIENCE and record.skip_time_s is not None
 
 
 def test_same_seed_same_skips_bit_for_bit() -> None:

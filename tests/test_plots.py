@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import struct
 from pathlib import Path
 from typing import Any
@@ -136,3 +137,113 @@ def test_labels_of_marks_at_one_place_do_not_overlap() -> None:
     boxes = [Text.get_window_extent(text) for text in axes.texts]  # the text alone, not its leader line
     assert len(boxes) == 8
     assert not any(a.overlaps(b) for i, a in enumerate(boxes) for b in boxes[i + 1 :])
+
+
+OWN_ROUTE = """\
+mission:
+  name: own_route
+world: encinitas
+route:
+  waypoints:
+    - {lat_deg: 33.033516, lon_deg: -117.280965, name: Gate}
+    - {lat_deg: 33.033298, lon_deg: -117.280955, name: Oak}
+    - {lat_deg: 33.033183, lon_deg: -117.281233, name: Pond}
+patience:
+  serotonin: low
+control:
+  time_limit_s: 300.0
+tree:
+  type: selector
+  name: Mission
+  memory: false
+  children:
+    - type: sequence
+      name: Finish
+      memory: false
+      children: [{type: mission_complete}, {type: stop}]
+    - type: selector
+      name: Navigate
+      memory: false
+      children:
+        - type: sequence
+          name: ReachTarget
+          memory: false
+          children:
+            - {type: patience_timeout, child: {type: go_to_waypoint, arrival_radius_m: 20.0}}
+            - {type: advance_waypoint}
+        - {type: choose_shortcut}
+"""
+
+
+def _run(mission_file: Path, seed: int, run_dir: Path) -> Path:
+    """Run a mission on the simulator into `run_dir`, as `bt-nav run --out` does."""
+    from bt_nav.missions.loader import load_mission
+    from bt_nav.settings import RunSettings
+    from bt_nav.trial import TrialLog, plan_trial, run_trial
+
+    plan = plan_trial(load_mission(mission_file), RunSettings(seed=seed))
+    log = TrialLog(run_dir, plan)
+    try:
+        run_trial(plan, log.observers, on_end=log.finish)
+    finally:
+        log.close()
+    return run_dir
+
+
+@pytest.fixture(scope="module")
+def seed25(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The README's run: the shipped low-serotonin Encinitas mission, seed 25 (WP3 skipped for WP9)."""
+    root = Path(__file__).parents[1]
+    return _run(root / "trees" / "encinitas_low.yaml", 25, tmp_path_factory.mktemp("seed25") / "run")
+
+
+def test_plot_trial_draws_the_route_a_mission_of_its_own_drove(tmp_path: Path) -> None:
+    mission = tmp_path / "own_route.yaml"
+    mission.write_text(OWN_ROUTE)
+    run_dir = _run(mission, 3, tmp_path / "run")
+    svg = plot_trial(run_dir, tmp_path / "trial.svg", FigureOutput("svg"))
+    texts = [
+        " ".join(t.itertext())
+        for t in ElementTree.parse(svg).getroot().iter("{http://www.w3.org/2000/svg}text")
+    ]
+    for name in ("Gate", "Oak", "Pond"):
+        assert name in texts, name  # the mission's waypoints, named
+    assert not any(re.fullmatch(r"WP\d+", text) for text in texts)  # not the world's default route
+    assert "own_route at Encinitas Community Park, low serotonin (p = 0.50), seed 3" in texts
+    assert "waypoint reached" in texts
+
+
+def test_the_trial_figure_labels_every_mark_apart_and_keeps_legend_and_colour_bar_beside_the_map(
+    seed25: Path,
+) -> None:
+    from bt_nav.plots import trial_figure
+
+    figure = trial_figure(seed25)
+    figure.canvas.draw()
+    axes = figure.axes[0]
+    (bar,) = axes.child_axes
+    renderer = figure.canvas.get_renderer()  # type: ignore[attr-defined]
+    map_box, bar_box = axes.get_window_extent(renderer), bar.get_window_extent(renderer)
+    assert (bar_box.y0, bar_box.y1) == pytest.approx((map_box.y0, map_box.y1), abs=1.0)  # as tall as the map
+    legend = figure.legends[0].get_window_extent(renderer)
+    beside = bar.get_tightbbox(renderer)  # the colour bar with its ticks and label
+    assert beside.x1 <= legend.x0 <= beside.x1 + 0.3 * figure.dpi  # right beside the map's colour bar
+    assert map_box.y0 <= legend.y0 and legend.y1 <= figure.bbox.y1
+    entries = {text.get_text() for text in figure.legends[0].get_texts()}
+    assert {
+        "waypoint reached",
+        "waypoint skipped",
+        "waypoint passed over (shortcut)",
+        "arrival",
+        "skip",
+    } <= entries
+    labels = {text.get_text(): Text.get_window_extent(text, renderer) for text in axes.texts}
+    for label in ("WP1", "WP9", "WP10", "arrival WP1 (1 s)", "arrival WP9 (149 s)", "arrival WP10 (0 s)",
+                  "skip WP3 (68 s)"):  # fmt: skip
+        assert label in labels, label
+    boxes = list(labels.values())
+    assert not any(a.overlaps(b) for i, a in enumerate(boxes) for b in boxes[i + 1 :])
+    assert all(map_box.contains(box.x0, box.y0) and map_box.contains(box.x1, box.y1) for box in boxes)
+    title = axes.get_title()
+    assert title.startswith("encinitas_low at Encinitas Community Park, low serotonin (p = 0.50), seed 25")
+    assert title.endswith("complete after 240 s: 4 of 10 reached, 1 skipped")

@@ -19,5 +19,5 @@ def test_render_world_figure_writes_a_png(tmp_path: Path) -> None:
     data = out.read_bytes()
     assert data[:8] == b"\x89PNG\r\n\x1a\n"
     width, height = int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
-    assert (width, height) == (420, 456)  # 7 x 7.6 in: the map and its legend below
+    assert (width, height) == (480, 288)  # 8 x 4.8 in: the map, and its legend beside it
     assert len(data) > 10_000

@@ -142,6 +142,14 @@ def test_space_pauses_arrows_step_and_space_resumes(frames: list[Frame]) -> None
     assert changes[-1][1] == t[-1]
 
 
+def test_the_status_line_offers_what_space_does_now(frames: list[Frame]) -> None:
+    shown = _play(frames, [(0.5, PAUSE), (1.0, PAUSE)])
+    paused = [status for _, _, status in shown if "paused" in status]
+    playing = [status for _, _, status in shown if "playing" in status]
+    assert paused and all("space play " in status and "pause " not in status for status in paused)
+    assert playing and all("space pause" in status for status in playing)
+
+
 def test_q_quits_where_it_is(frames: list[Frame]) -> None:
     shown = _play(frames, [(1.5, QUIT)])
     assert shown[-1][1] == pytest.approx(frames[1].t_s)

@@ -18,24 +18,26 @@ TREES = Path(__file__).resolve().parents[1] / "trees"
 SHORT_PROTOCOL = Overrides(time_limit_s=300.0)
 """One repetition of every condition (17 trials, road following included), 300 clock seconds each:
 long enough for arrivals, a skip and a shortcut over passed waypoints."""
-PINNED_SHA256 = "477fb25a72f0cd638c958c016cbbf0aba44b73faf960b7faf5efab349f833e8a"
-"""Re-pinned for robot.yaml refitted after the collision model (issue 14: `bt-nav experiment calibrate
---seeds 20 --routes lab`, speed_scale 0.8735, surface_loss_scale 0.404), which changes every trial's
-speeds by design. Before that, the collision model: a step that would hit an obstacle now slides the
-robot along its surface instead of stopping it dead, so a trunk brushed by the flank no longer pins a
-robot for minutes (one Aldrich trial pressed against one for 1,200 s); every trial that touches an
-obstacle changes by design. Before that, robot.yaml refitted on the shipped, re-trained `dqn.pt` (issue
-14: `bt-nav experiment calibrate --seeds 20 --routes lab`, solved to a fixed point of both course times:
-speed_scale 0.877, surface_loss_scale 0.3548), which changes every trial's speeds by design. Before that:
-the first two-course calibration and the re-trained DQN (issue 19.2), the simulator's difficulty model
-(per-surface speed, GPS zones derived from the park geometry) and the new camera and segmenter (issue 19)
-changed trials by design; the speed work (lockstep batches, one kinematics, lazy camera frames) was
-checked against this test and kept trials bit for bit."""
+PINNED_SHA256 = "58e8efc703ead2fba2f49dcfac432c8ce05aa1b955e1fc1aa0aad3a80d84e179"
+"""Re-pinned for the file's format alone: the outcome `not_targeted` is now `passed` and a `skip_reason`
+column follows `skip_time_s`; with both undone the file is byte for byte the one pinned before (477fb25a),
+so no trial changed. Before that, re-pinned for robot.yaml refitted after the collision model (issue 14:
+`bt-nav experiment calibrate --seeds 20 --routes lab`, speed_scale 0.8735, surface_loss_scale 0.404),
+which changes every trial's speeds by design. Before that, the collision model: a step that would hit an
+obstacle now slides the robot along its surface instead of stopping it dead, so a trunk brushed by the
+flank no longer pins a robot for minutes (one Aldrich trial pressed against one for 1,200 s); every trial
+that touches an obstacle changes by design. Before that, robot.yaml refitted on the shipped, re-trained
+`dqn.pt` (issue 14: `bt-nav experiment calibrate --seeds 20 --routes lab`, solved to a fixed point of both
+course times: speed_scale 0.877, surface_loss_scale 0.3548), which changes every trial's speeds by design.
+Before that: the first two-course calibration and the re-trained DQN (issue 19.2), the simulator's
+difficulty model (per-surface speed, GPS zones derived from the park geometry) and the new camera and
+segmenter (issue 19) changed trials by design; the speed work (lockstep batches, one kinematics, lazy
+camera frames) was checked against this test and kept trials bit for bit."""
 
 
 def test_short_protocol_writes_the_pinned_trials_csv(tmp_path: Path) -> None:
     specs = expand(PAPER_CONDITIONS, 1, TREES, SHORT_PROTOCOL)
     csv = write_trials_csv(tmp_path / "trials.csv", run_trials(specs, workers=1, progress=False))
     outcomes = [line.split(",")[8] for line in csv.read_text().splitlines()[1:]]
-    assert {"reached", "skipped", "not_targeted", "pending"} <= set(outcomes)
+    assert {"reached", "skipped", "passed", "pending"} <= set(outcomes)
     assert hashlib.sha256(csv.read_bytes()).hexdigest() == PINNED_SHA256

@@ -122,7 +122,7 @@ def test_an_arrival_before_any_fix_is_marked_at_its_waypoint(tmp_path: Path) -> 
 
 def test_summary_counts_match_the_records_in_the_file_convention(run_dir: Path) -> None:
     summary = json.loads((run_dir / "summary.json").read_text())
-    assert summary["reached"] + summary["skipped"] + summary["not_targeted"] == 10
+    assert summary["reached"] + summary["skipped"] + summary["passed"] == 10
     assert summary["settings"]["seed"] == 1
     assert [row["waypoint"] for row in summary["waypoints"]] == list(range(1, 11))
     assert [row["waypoint_name"] for row in summary["waypoints"]] == [f"WP{i}" for i in range(1, 11)]
@@ -211,6 +211,16 @@ def test_run_mcap_reads_back_with_the_mcap_reader_and_matches_the_other_files(ru
     assert tree["nodes"][0]["name"] == "Mission" and {n["status"] for n in tree["nodes"]} <= {
         "SUCCESS", "FAILURE", "RUNNING", "INVALID"}  # fmt: skip
     assert read_mcap(run_dir / "run.mcap")[0][0] == "/events"  # mission_start at clock zero
+
+
+def test_location_fixes_give_horizontal_variances_and_an_unknown_altitude(run_dir: Path) -> None:
+    fixes = [(topic, m) for topic, _, m in read_mcap(run_dir / "run.mcap") if topic in ("/gps", "/truth/fix")]
+    assert {topic for topic, _ in fixes} == {"/gps", "/truth/fix"}
+    for topic, fix in fixes:
+        east, _, _, _, north, _, _, _, up = fix["position_covariance"]
+        assert fix["position_covariance_type"] == 2  # DIAGONAL_KNOWN: per-axis variances
+        assert up >= 1e6 and fix["altitude"] == 0.0  # unknown, not an exact 0 m
+        assert east == north and (east > 0.0 if topic == "/gps" else east == 0.0)
 
 
 def test_camera_frames_are_published_as_jpeg_at_most_once_per_period() -> None:

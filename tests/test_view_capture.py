@@ -1,6 +1,8 @@
 """The live view at 80x24, 100x30 and 200x50: nothing the legend names is cut; docs/live_view.md shows it.
 
-Set BT_NAV_WRITE_CAPTURES=1 to rewrite the captures in docs/live_view.md from this run.
+The run is the README's, `bt-nav run trees/encinitas_low.yaml --seed 25`, drawn in the tick patience for
+WP3 ran out (91.1 s). Set BT_NAV_WRITE_CAPTURES=1 to rewrite the captures in docs/live_view.md and
+README.md from this run.
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ from bt_nav.view.render import STATUS_GLYPHS
 from bt_nav.view.state import ViewSampler
 
 SIZES = ((80, 24), (100, 30), (200, 50))
-MID_MISSION_S = 120.0
+SEED = 25
 DOC = Path(__file__).parent.parent / "docs" / "live_view.md"
 ROOT = Path(__file__).parent.parent
 README = ROOT / "README.md"
@@ -32,7 +34,7 @@ README = ROOT / "README.md"
 
 @dataclass
 class Captures:
-    """Text of the live view at each size, 120 s into the run and at its end."""
+    """Text of the live view at each size, in the tick patience ran out and at the run's end."""
 
     mid: dict[tuple[int, int], str] = field(default_factory=dict)
     end: dict[tuple[int, int], str] = field(default_factory=dict)
@@ -46,27 +48,29 @@ def _text(view: LiveView, size: tuple[int, int]) -> str:
 
 
 class MidMission:
-    """Captures every view once, at the first step past `MID_MISSION_S`."""
+    """Captures every view once, at the step in which patience ran out (the first skip)."""
 
     def __init__(self, views: dict[tuple[int, int], LiveView], captures: Captures) -> None:
         self.views, self.captures = views, captures
         self.sampler = ViewSampler(speedup=None)
         self.last: StepRecord | None = None
+        self.skipped = False
 
     def on_event(self, event: Event) -> None:
-        """Ignored."""
+        """Note the skip."""
+        self.skipped = self.skipped or event.name == "skip"
 
     def on_step(self, step: StepRecord) -> None:
         self.sampler.observe(step)
         self.last = step
-        if step.t_s >= MID_MISSION_S and not self.captures.mid:
+        if self.skipped and not self.captures.mid:
             self.captures.mid = {size: _text(view, size) for size, view in self.views.items()}
 
 
 @pytest.fixture(scope="module")
 def captures() -> Captures:
-    """The shipped Encinitas low-serotonin mission, seed 1, drawn at every size."""
-    plan = plan_trial(load_mission(ROOT / "trees" / "encinitas_low.yaml"), RunSettings(seed=1))
+    """The shipped Encinitas low-serotonin mission, seed 25, drawn at every size."""
+    plan = plan_trial(load_mission(ROOT / "trees" / "encinitas_low.yaml"), RunSettings(seed=SEED))
     views = {size: LiveView(Console(file=io.StringIO(), width=size[0], height=size[1], force_terminal=True),
                             speedup=None) for size in SIZES}  # fmt: skip
     result = Captures()
@@ -139,7 +143,7 @@ def test_the_final_frame_shows_the_outcome(captures: Captures, size: tuple[int, 
     _check_tree(text, captures.tree)
     assert "Mission SUCCESS" in text and "MissionComplete SUCCESS" in text and "Stop SUCCESS" in text
     _check_telemetry_whole(text)
-    assert "10 reached, 0 skipped of 10" in text
+    assert "4 reached, 1 skipped of 10" in text
 
 
 def _doc_blocks(path: Path) -> dict[str, str]:

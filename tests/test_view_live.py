@@ -72,13 +72,18 @@ def test_redraws_follow_wall_time_at_ten_hertz(steps: list[StepRecord]) -> None:
     assert 85 <= view.refreshes <= 101
 
 
-def test_mission_events_redraw_at_once_and_commands_wait(steps: list[StepRecord]) -> None:
+def test_mission_events_redraw_at_the_end_of_their_step_and_commands_wait(steps: list[StepRecord]) -> None:
     wall = SimClock()
     console = _terminal()
     with LiveView(console, speedup=1.0, wall_clock=wall) as view:
-        view.on_step(steps[-1])
+        view.on_step(steps[-2])
         view.on_event(Event(1.0, "command", {"throttle_us": 1600}))
         view.on_event(Event(1.0, "arrival", {"waypoint": 0}))
+        assert view.refreshes == 1  # a step's events reach observers before the step they belong to
+        view.on_step(steps[-1])
+        assert view.refreshes == 2
+        view.on_event(Event(1.1, "command", {"throttle_us": 1500}))
+        view.on_step(steps[-1])
         assert view.refreshes == 2
     assert "arrival" in console.export_text()
 

@@ -193,12 +193,14 @@ def test_waypoint_fields_show_the_logged_name_or_the_route_name() -> None:
     assert render_event_line(in_memory, names).endswith("shortcut         skipped=WP3 target=WP5")
 
 
-@pytest.mark.parametrize(("width", "compact", "telemetry_left"), [(80, True, False), (100, False, False),
-                                                                   (200, False, True)])  # fmt: skip
+SPLITS = [(80, True, False), (90, True, False), (100, False, True), (200, False, True)]
+
+
+@pytest.mark.parametrize(("width", "compact", "telemetry_left"), SPLITS)
 def test_the_split_follows_the_console_width(
     samples: Samples, width: int, compact: bool, telemetry_left: bool
 ) -> None:
-    geo = view_geometry(samples.early, width, 30)
+    geo = view_geometry(samples.early, width, 30)  # a route due north: a narrow map leaves the tree room
     assert (geo.compact, geo.telemetry_left) == (compact, telemetry_left)
     assert geo.map_size[0] == width - geo.tree_width - 4
     console = Console(record=True, width=width, height=30, force_terminal=True)

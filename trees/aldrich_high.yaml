@@ -1,6 +1,6 @@
 # yaml-language-server: $schema=../docs/mission.schema.json
 # Aldrich Park loop of the road-following trials, high serotonin; GPS is biased near the first waypoints.
-# Route: 'aldrich_road_following' of world 'aldrich' (bt_nav/worlds/waypoints.csv, copied from reference/waypoints.csv).
+# Route: 'aldrich_road_following' of world 'aldrich' (bt_nav/worlds/waypoints.csv, the lab's own routes).
 mission:
   name: aldrich_high
   description: "Aldrich Park loop of the road-following trials, high serotonin; GPS is biased near the first waypoints."

@@ -1,12 +1,13 @@
 # yaml-language-server: $schema=../docs/mission.schema.json
-# Aldrich Park loop with road following that learns online (DESIGN.md §8), as the paper's robot did:
-# a DQN that starts untrained, learns from every decision with the training env's reward (road under
-# the robot, metres closer to the waypoint by GPS) and keeps its weights between runs. Each
+# Aldrich Park loop with road following that learns online, as the paper's robot did
+# (docs/design.md#road-following): a DQN that starts untrained, learns from every decision with the
+# training env's reward (road under the robot, metres closer to the waypoint by GPS) and keeps its
+# weights between runs. Each
 # `bt-nav run trees/aldrich_learning.yaml --seed N` resumes runs/aldrich_learning/dqn.pt (relative to the
 # working directory) if it exists and writes it back when the run ends; delete it to start over. A file
 # there that does not load stops the run with its path. `bt-nav train online --trials N --out DIR`
 # runs N such trials in one go and draws the learning curve.
-# Route: 'aldrich_road_following' of world 'aldrich' (bt_nav/worlds/waypoints.csv, copied from reference/waypoints.csv).
+# Route: 'aldrich_road_following' of world 'aldrich' (bt_nav/worlds/waypoints.csv, the lab's own routes).
 # The drive slot tries FollowSidewalk (camera + segmenter + DQN, still heading for the waypoint) first; in
 # shortcut mode, with no road in view after a search, or once the path has led past the waypoint, it
 # fails and GoToWaypoint drives the direct GPS bearing (until the next arrival, or until the road comes

@@ -1,6 +1,6 @@
 # yaml-language-server: $schema=../docs/mission.schema.json
-# Aldrich Park loop with road following (DESIGN.md §8), high serotonin as in the paper's Aldrich runs.
-# Route: 'aldrich_road_following' of world 'aldrich' (bt_nav/worlds/waypoints.csv, copied from reference/waypoints.csv).
+# Aldrich Park loop with road following (docs/design.md#road-following), high serotonin as in the paper.
+# Route: 'aldrich_road_following' of world 'aldrich' (bt_nav/worlds/waypoints.csv, the lab's own routes).
 # The drive slot tries FollowSidewalk (camera + segmenter + DQN, still heading for the waypoint) first; in
 # shortcut mode, with no road in view after a search, or once the path has led past the waypoint, it
 # fails and GoToWaypoint drives the direct GPS bearing (until the next arrival, or until the road comes

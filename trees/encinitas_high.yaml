@@ -1,6 +1,6 @@
 # yaml-language-server: $schema=../docs/mission.schema.json
 # Encinitas Community Park, WP1-WP10, high serotonin (reward prior 0.95): the paper's patient robot.
-# Route: 'encinitas_community_park' of world 'encinitas' (bt_nav/worlds/waypoints.csv, copied from reference/waypoints.csv).
+# Route: 'encinitas_community_park' of world 'encinitas' (bt_nav/worlds/waypoints.csv, the lab's own routes).
 mission:
   name: encinitas_high
   description: "Encinitas Community Park, WP1-WP10, high serotonin (reward prior 0.95): the paper's patient robot."

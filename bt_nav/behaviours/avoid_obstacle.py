@@ -1,4 +1,7 @@
-"""The sonar reflex: ObstacleAhead (condition) and AvoidObstacle (action), DESIGN.md §5."""
+"""The sonar reflex: ObstacleAhead (condition) and AvoidObstacle (action).
+
+They implement the obstacle rule of docs/design.md#the-robot.
+"""
 
 from __future__ import annotations
 

@@ -1,4 +1,7 @@
-"""ChooseShortcut: after giving up, head for a uniformly drawn later waypoint (DESIGN.md §3)."""
+"""ChooseShortcut: after giving up, head for a uniformly drawn later waypoint.
+
+The rule is docs/design.md#mission-rules.
+"""
 
 from __future__ import annotations
 
@@ -16,7 +19,9 @@ class ChooseShortcut(NavBehaviour):
     """Skip the current target for a later waypoint drawn uniformly (the final one included).
 
     The new target is marked as a shortcut target, so patience does not apply to it; the target clock
-    restarts. SUCCESS once the new target is set; FAILURE when no later waypoint exists.
+    restarts. The skip's reason is `patience` when patience gave up on the target, else `failure` (the
+    behaviour driving to it failed). SUCCESS once the new target is set; FAILURE when no later waypoint
+    exists.
 
     Args:
         name: Node name.
@@ -45,7 +50,10 @@ class ChooseShortcut(NavBehaviour):
         new_target = skipped + 1 + int(self.rng.integers(later))
         record = mission.mark_skipped(self.now(), new_target)
         self.board.set(keys.MISSION, mission)  # recorded in py_trees' activity stream as this node's write
-        self.emit("shortcut", skipped=skipped, target=new_target, skip_time_s=record.skip_time_s)
+        reason = record.skip_reason
+        assert reason is not None, "a skipped record has its reason"
+        timing = {} if record.skip_time_s is None else {"skip_time_s": record.skip_time_s}
+        self.emit("shortcut", skipped=skipped, target=new_target, reason=reason.value, **timing)
         self.feedback_message = (
             f"shortcut from {mission.route[skipped].name} to {mission.route[new_target].name}"
         )

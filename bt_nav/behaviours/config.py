@@ -18,7 +18,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from bt_nav.errors import ConfigError
 
 ARRIVAL_RADIUS_M = 20.0
-"""A fix this close to the target (geodesic) counts as arrival (DESIGN.md §3)."""
+"""A fix this close to the target (geodesic) counts as arrival (docs/design.md#mission-rules)."""
 MAX_FIX_AGE_S = 3.0
 """Oldest GPS fix, in clock seconds, still trusted for steering."""
 PACKAGE_DIR = Path(str(resources.files("bt_nav")))

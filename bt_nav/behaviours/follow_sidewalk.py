@@ -1,6 +1,6 @@
 """FollowSidewalk: keep to the sidewalk with a road segmenter and a DQN, still heading for the waypoint.
 
-DESIGN.md §8. Road following is a subtree of small behaviours, built by
+Road following (docs/design.md#road-following) is a subtree of small behaviours, built by
 `bt_nav.tree.create_follow_sidewalk` (the YAML node `follow_sidewalk` expands to it) around one
 shared `RoadState`; this module holds its config and its root:
 

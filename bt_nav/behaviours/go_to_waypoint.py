@@ -1,4 +1,7 @@
-"""GoToWaypoint: steer toward the current target by GPS bearing vs true heading (DESIGN.md §3-§4)."""
+"""GoToWaypoint: steer toward the current target by GPS bearing vs true heading.
+
+Arrival and steering follow docs/design.md#mission-rules and docs/design.md#coordinates-and-navigation.
+"""
 
 from __future__ import annotations
 
@@ -78,7 +81,7 @@ class GoToWaypoint(NavBehaviour):
         if isinstance(leg, Status):
             return leg
         self.command(self.throttle_us, self.steering.steering_us(leg.turn_deg, self.pulses))
-        self.say("{}: {:.1f} m, turn {:+.0f}°", leg.target.name, leg.located.distance_m, leg.turn_deg)
+        self.say("{} {:.0f} m, turn {:+.0f}°", leg.target.name, leg.located.distance_m, leg.turn_deg)
         return Status.RUNNING
 
     def terminate(self, new_status: Status) -> None:

@@ -1,4 +1,7 @@
-"""PatienceTimeout: a stochastic decorator that gives up on a target as p(wait|t) says (DESIGN.md §2-§3)."""
+"""PatienceTimeout: a stochastic decorator that gives up on a target as p(wait|t) says.
+
+The model and when it applies: docs/design.md#the-patience-model and docs/design.md#mission-rules.
+"""
 
 from __future__ import annotations
 
@@ -21,8 +24,10 @@ class PatienceTimeout(LazyFeedback, py_trees.decorators.Decorator):
 
     While the child is RUNNING and the target is neither the final waypoint nor a shortcut target, the
     decorator asks the patience decision "quit now?" with the clock time since the target was set. On
-    "quit" it stops the child and returns FAILURE (the parent then chooses a shortcut). The decision
-    restarts whenever the target changes (arrival or skip). Every draw is logged as an event.
+    "quit" it marks the give-up in the mission state, stops the child and returns FAILURE (the parent
+    then chooses a shortcut, recorded as patience's skip). A FAILURE of the child passes through unmarked,
+    so a shortcut after it is recorded as a failure, not a skip of patience's. The decision restarts
+    whenever the target changes (arrival or skip). Every draw is logged as an event.
 
     Args:
         child: The behaviour that drives to the target.
@@ -36,7 +41,7 @@ class PatienceTimeout(LazyFeedback, py_trees.decorators.Decorator):
         super().__init__(name=name, child=child)
         self.model = model
         self.board = DeclaredKeys(self.attach_blackboard_client(name=name))
-        self.board.declare(keys.MISSION, Access.READ)
+        self.board.declare(keys.MISSION, Access.WRITE)  # marks the give-up (`MissionState.give_up`)
         self.board.declare(keys.EVENTS, Access.WRITE)
         self.board.declare(keys.PATIENCE, Access.WRITE)
         self.clock: Clock | None = None
@@ -63,10 +68,11 @@ class PatienceTimeout(LazyFeedback, py_trees.decorators.Decorator):
         quit_now = self.decision.should_quit(elapsed)
         self._log_draws(drawn, mission)
         if quit_now:
+            mission.give_up()
+            self.board.set(keys.MISSION, mission)  # recorded in py_trees' activity stream as this write
             self.feedback_message = f"patience ran out after {self.decision.quit_time_s:.0f} s"
             return Status.FAILURE
-        draws = self.decision.draws  # p(wait) as the last decision instant drew against it (1 before any)
-        self.say("waiting {:.0f} s, p(wait)={:.3f}", elapsed, draws[-1].survival if draws else 1.0)
+        self.say("waiting {:.0f} s", elapsed)  # short enough for a narrow tree panel; p(wait) is telemetry's
         return Status.RUNNING
 
     def _follow_target(self, mission: MissionState) -> None:

@@ -1,6 +1,7 @@
-"""The conditions of road following: on the route, road in view, target passed (DESIGN.md §8).
+"""The conditions of road following: on the route, road in view, target passed.
 
-Each is a node of the `FollowSidewalk` subtree and reads the subtree's shared `RoadState`. Never RUNNING.
+Each is a node of the `FollowSidewalk` subtree (docs/design.md#road-following) and reads the subtree's
+shared `RoadState`. Never RUNNING.
 """
 
 from __future__ import annotations

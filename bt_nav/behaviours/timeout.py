@@ -1,4 +1,4 @@
-"""Timeout: fail a child that runs too long, timed by the injected clock (DESIGN.md §9).
+"""Timeout: fail a child that runs too long, timed by the injected clock (docs/design.md#time).
 
 `py_trees.decorators.Timeout` reads the wall clock, so it would misfire on a simulated clock that runs
 a mission in a fraction of a second. This decorator takes the clock from `setup(clock=...)` instead.

@@ -1,4 +1,4 @@
-"""The motor command and the RC pulse widths that realise it on the robot (DESIGN.md §5)."""
+"""The motor command and the RC pulse widths that realise it on the robot (docs/design.md#the-robot)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,6 @@
-"""Mission state: the route, the current target and what happened at every waypoint (DESIGN.md §3).
+"""Mission state: the route, the current target and what happened at every waypoint.
+
+The rules it keeps are docs/design.md#mission-rules.
 
 `MissionState` is the one mutable blackboard entry; it changes only through its methods, which the
 mission behaviours call, so every change is also an event.
@@ -29,12 +31,24 @@ class Waypoint:
 
 
 class WaypointOutcome(StrEnum):
-    """What became of a waypoint in a trial."""
+    """What became of a waypoint in a trial: `PASSED` ones lay between a skip and its shortcut target."""
 
     PENDING = "pending"
     REACHED = "reached"
     SKIPPED = "skipped"
-    NOT_TARGETED = "not_targeted"
+    PASSED = "passed"
+
+    @classmethod
+    def _missing_(cls, value: object) -> WaypointOutcome | None:
+        """Read `not_targeted`, the name of `PASSED` in logs and stores written before it was renamed."""
+        return cls.PASSED if value == "not_targeted" else None
+
+
+class SkipReason(StrEnum):
+    """Why a waypoint was skipped: patience gave up on it, or the behaviour driving to it failed."""
+
+    PATIENCE = "patience"
+    FAILURE = "failure"
 
 
 @dataclass(slots=True)
@@ -45,7 +59,8 @@ class WaypointRecord:
         index: Position in the route (0-based).
         outcome: Reached, skipped, still pending, or passed over by a shortcut.
         time_on_target_s: Clock seconds spent with this waypoint as the target, less link pauses.
-        skip_time_s: Seconds on target when patience ran out (None unless skipped).
+        skip_time_s: Seconds on target when patience ran out (None unless patience gave up on it).
+        skip_reason: Why it was skipped (None unless skipped): only `PATIENCE` skips are the paper's.
         distance_m: Distance driven while this waypoint was the target.
         energy_j: Energy spent while this waypoint was the target.
         shortcut_target: True when it became the target through a shortcut.
@@ -55,6 +70,7 @@ class WaypointRecord:
     outcome: WaypointOutcome = WaypointOutcome.PENDING
     time_on_target_s: float = 0.0
     skip_time_s: float | None = None
+    skip_reason: SkipReason | None = None
     distance_m: float = 0.0
     energy_j: float = 0.0
     shortcut_target: bool = False
@@ -77,6 +93,8 @@ class MissionState:
         records: One record per waypoint.
         paused_on_target_s: Clock seconds of link pauses since the target was set; the patience clock
             (`time_on_target`) stands still through them.
+        patience_ran_out: True once patience gave up on the current target (`give_up`): a skip of it is
+            then patience's, any other one follows a failure of the behaviour driving to it.
     """
 
     route: tuple[Waypoint, ...]
@@ -85,6 +103,7 @@ class MissionState:
     target_set_time_s: float = 0.0
     records: list[WaypointRecord] = field(default_factory=list)
     paused_on_target_s: float = 0.0
+    patience_ran_out: bool = False
 
     def __post_init__(self) -> None:
         if not self.route:
@@ -134,6 +153,10 @@ class MissionState:
         """Take a link pause of `paused_s` clock seconds off the patience clock of the current target."""
         self.paused_on_target_s += paused_s
 
+    def give_up(self) -> None:
+        """Patience ran out on the current target: the skip that follows is a give-up, not a failure."""
+        self.patience_ran_out = True
+
     def _close_target(self, now_s: float, outcome: WaypointOutcome) -> WaypointRecord:
         record = self.records[self.target_index]
         record.outcome = outcome
@@ -145,24 +168,29 @@ class MissionState:
         record = self._close_target(now_s, WaypointOutcome.REACHED)
         self.target_index += 1
         self.mode = "route"
-        self.target_set_time_s, self.paused_on_target_s = now_s, 0.0
+        self.target_set_time_s, self.paused_on_target_s, self.patience_ran_out = now_s, 0.0, False
         return record
 
     def mark_skipped(self, now_s: float, new_target_index: int) -> WaypointRecord:
-        """Give up on the current target and head for the later waypoint `new_target_index`."""
+        """Leave the current target for the later waypoint `new_target_index`.
+
+        The skip is patience's when it gave up on the target (`give_up`), with the time on target as its
+        skip time; otherwise the behaviour driving to it failed, and there is no skip time.
+        """
         if not self.target_index < new_target_index < len(self.route):
             raise ConfigError(
                 f"Expected a shortcut target after {self.target_index} and before "
                 f"{len(self.route)}, actually: {new_target_index}"
             )
         record = self._close_target(now_s, WaypointOutcome.SKIPPED)
-        record.skip_time_s = record.time_on_target_s
+        record.skip_reason = SkipReason.PATIENCE if self.patience_ran_out else SkipReason.FAILURE
+        record.skip_time_s = record.time_on_target_s if self.patience_ran_out else None
         for passed in self.records[self.target_index + 1 : new_target_index]:
-            passed.outcome = WaypointOutcome.NOT_TARGETED
+            passed.outcome = WaypointOutcome.PASSED
         self.target_index = new_target_index
         self.records[new_target_index].shortcut_target = True
         self.mode = "shortcut"
-        self.target_set_time_s, self.paused_on_target_s = now_s, 0.0
+        self.target_set_time_s, self.paused_on_target_s, self.patience_ran_out = now_s, 0.0, False
         return record
 
     def accumulate(self, distance_m: float, energy_j: float) -> None:

@@ -12,6 +12,7 @@ import typer
 from bt_nav import __version__
 from bt_nav.cli import doctor, experiment, phone_sim, run, train, tree, view_commands
 from bt_nav.cli.errors import ExitCode, report_error
+from bt_nav.cli.help import use_help_classes
 from bt_nav.errors import BtNavError, MissionFault
 
 app = typer.Typer(
@@ -41,6 +42,7 @@ def _root(
 
 for command_group in (run, tree, view_commands, experiment, train, doctor, phone_sim):
     command_group.register(app)
+use_help_classes(app)
 
 
 def _exit_on_sigterm(signum: int, frame: types.FrameType | None) -> None:

@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import typer
 from rich.console import Console
+
+if TYPE_CHECKING:
+    from bt_nav.runner import MissionResult
 
 
 def run(
@@ -80,26 +84,46 @@ def run(
     else:
         view = MissionProgress(console, len(plan.waypoints))
     summaries: list[dict[str, Any]] = []
+    closing = [f"{plan.mission.name}: interrupted before the mission started; logs in {run_dir}"]
+
+    def ended(result: MissionResult) -> None:
+        """Write the summary and word the closing line, so the live view's last frame leaves room for it."""
+        summaries.append(log.finish(result))
+        closing[0] = closing_line(plan.mission.name, summaries[0], len(plan.waypoints), run_dir)
+        if isinstance(view, LiveView):
+            view.leave_room_for(closing[0])
+
     try:
         with view, driver_log_lines(console):
-            result = run_trial(
-                plan, (*log.observers, view), on_end=lambda ended: summaries.append(log.finish(ended))
-            )
+            result = run_trial(plan, (*log.observers, view), on_end=ended)
     except BtNavError as error:
         if not summaries:
             raise  # the mission never started: bad input
         raise MissionFault(f"{error} (summary in {run_dir})") from error
+    except (KeyboardInterrupt, SystemExit):  # Ctrl-C, or SIGTERM unwinding as SystemExit(143)
+        console.print(closing[0], markup=False, highlight=False, soft_wrap=True)
+        raise  # the CLI exits 130 / 143
     finally:
         log.close()
-    summary = summaries[0]
-    console.print(
-        f"{plan.mission.name}: {result.reason} after {result.elapsed_s:.0f} s; reached {summary['reached']} "
-        f"of {len(plan.waypoints)}, skipped {summary['skipped']}; driven {summary['distance_m']:.0f} m, "
-        f"{summary['energy_j']:.0f} J; logs in {run_dir}",
-        markup=False, highlight=False, soft_wrap=True,
-    )  # fmt: skip
+    console.print(closing[0], markup=False, highlight=False, soft_wrap=True)
     if not result.complete:
         raise typer.Exit(code=exit_code_for(result.reason))
+
+
+def closing_line(mission: str, summary: Mapping[str, Any], waypoints: int, run_dir: Path) -> str:
+    """The run's one closing line: how it ended, after how long, the counts, distance, energy, the run folder.
+
+    Args:
+        mission: The mission's name.
+        summary: The run's summary (`summary.json`'s fields).
+        waypoints: Waypoints of the route.
+        run_dir: The run folder.
+    """
+    return (
+        f"{mission}: {summary['reason']} after {summary['elapsed_s']:.0f} s; reached {summary['reached']} "
+        f"of {waypoints}, skipped {summary['skipped']}; driven {summary['distance_m']:.0f} m, "
+        f"{summary['energy_j']:.0f} J; logs in {run_dir}"
+    )
 
 
 def register(app: typer.Typer) -> None:

@@ -134,16 +134,17 @@ def show(
 ) -> None:
     """Draw the tree a mission file builds, without running it."""
     from bt_nav.missions import graph_export
+    from bt_nav.missions.loader import load_tree_and_context
 
-    spec = _load_or_exit(file, root)
+    spec, context = _or_exit(lambda: load_tree_and_context(file, root))
     if output_format is ShowFormat.TEXT:
-        text = graph_export.text_tree(spec, ascii_only=ascii_only, detail=detail)
+        text = graph_export.text_tree(spec, ascii_only=ascii_only, detail=detail, context=context)
     elif output_format is ShowFormat.DOT:
-        text = graph_export.dot_text(spec, detail=detail)
+        text = graph_export.dot_text(spec, detail=detail, context=context)
     elif output_format is ShowFormat.MERMAID:
-        text = graph_export.mermaid_text(spec, detail=detail)
+        text = graph_export.mermaid_text(spec, detail=detail, context=context)
     else:
-        text = _or_exit(lambda: graph_export.svg_text(spec, detail=detail))
+        text = _or_exit(lambda: graph_export.svg_text(spec, detail=detail, context=context))
     _write(text, output)
 
 

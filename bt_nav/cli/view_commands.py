@@ -28,9 +28,12 @@ def replay_command(
     from_s: Annotated[float | None, typer.Option("--from", help="Start at this log time, seconds.")] = None,
 ) -> None:
     """Re-play a run's live view from its event log: space pauses, left/right arrows step, q quits."""
+    from bt_nav.errors import ConfigError
     from bt_nav.settings import parse_speed
     from bt_nav.view.replay import replay
 
+    if from_s is not None and not from_s >= 0.0:  # NaN too
+        raise ConfigError(f"Expected `--from` to be a log time >= 0 s, actually: {from_s:g}")
     speedup = parse_speed(speed)
     replay(_events_path(log), math.inf if speedup is None else speedup, Console(), from_s)
 

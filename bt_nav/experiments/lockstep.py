@@ -160,10 +160,11 @@ def _prepare(spec: TrialSpec) -> _Trial:
 
 
 def _batch_key(trial: _Trial) -> Hashable:
-    """Trials with equal keys share a batch: same world, route, robot, GPS scale and control period."""
+    """Trials with equal keys share a batch: same world, route, start, robot, GPS scale and control period."""
     changes, plan = trial.spec.overrides, trial.plan
     robot = tuple(sorted(changes.robot_changes.items()))
-    return plan.world, plan.route_name, changes.gps_scale, robot, plan.rate_hz
+    start = plan.mission.start_pose(plan.waypoints)
+    return plan.world, plan.route_name, start, changes.gps_scale, robot, plan.rate_hz
 
 
 def _run_batch(group: Sequence[_Trial], done: Done) -> None:
@@ -177,11 +178,13 @@ def _run_batch(group: Sequence[_Trial], done: Done) -> None:
     first, changes = group[0].plan, group[0].spec.overrides
     assert first.world is not None, "checked in _prepare"
     world = load_world(first.world)
+    start = first.mission.start_pose(first.waypoints)
     batch = batches.BatchSimulation(
         world_for(world, changes.gps_scale),
         first.route_name,
         robot_for(changes.robot_changes),
         seeds=[trial.plan.seed for trial in group],
+        start=None if start is None else world.pose_at(start.lat_deg, start.lon_deg, start.heading_deg),
     )
     for index, trial in enumerate(group):
         trial.simulation = simulation = Simulation.slot(batch, index)
@@ -251,6 +254,7 @@ def _outcome(spec: TrialSpec, result: MissionResult, recorder: _TrackRecorder | 
             distance_m=r.distance_m,
             energy_j=r.energy_j,
             shortcut_target=r.shortcut_target,
+            skip_reason=None if r.skip_reason is None else r.skip_reason.value,
         )
         for r in result.records
     )

@@ -1,11 +1,11 @@
 """The paper's protocol as data: conditions, trials per set, seeds, and the trials they expand to.
 
-Each condition is one row of the paper's experiments (DESIGN.md §7): a mission file, a serotonin level,
-and the number of trials that made one set in the field (6 at Encinitas, 4 at Aldrich, 1 with road
-following). A set is repeated over N seeds ("repetitions"). The seed of (repetition, trial) comes from a
-hash of the condition's seed group, so it is the same in every process and for every worker count, and
-conditions that share a group (low and high serotonin in one park) see the same simulated noise: a
-paired, common-random-numbers comparison.
+Each condition is one row of the paper's experiments (docs/design.md#results-of-the-paper): a mission
+file, a serotonin level, and the number of trials that made one set in the field (6 at Encinitas, 4 at
+Aldrich, 1 with road following). A set is repeated over N seeds ("repetitions"). The seed of (repetition,
+trial) comes from a hash of the condition's seed group, so it is the same in every process and for every
+worker count, and conditions that share a group (low and high serotonin in one park) see the same
+simulated noise: a paired, common-random-numbers comparison.
 """
 
 from __future__ import annotations

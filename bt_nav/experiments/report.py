@@ -1,9 +1,9 @@
 """The paper-versus-simulation report: a rich table on the terminal and `report.md` with the same table.
 
-Each row is one figure of the paper's results (DESIGN.md §7) beside the simulated mean with its 95 %
-interval, the range the paper's few events support, whether the row was calibrated or predicted, and
-whether the simulated mean falls in that range. A condition whose mission file is missing gets rows
-that say "not available", never a number. `bt_nav.experiments.findings` writes the discussion.
+Each row is one figure of the paper's results (docs/design.md#results-of-the-paper) beside the simulated
+mean with its 95 % interval, the range the paper's few events support, whether the row was calibrated or
+predicted, and whether the simulated mean falls in that range. A condition whose mission file is missing
+gets rows that say "not available", never a number. `bt_nav.experiments.findings` writes the discussion.
 """
 
 from __future__ import annotations

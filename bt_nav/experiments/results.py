@@ -27,6 +27,7 @@ CSV_COLUMNS = (
     "outcome",
     "time_on_target_s",
     "skip_time_s",
+    "skip_reason",
     "distance_m",
     "energy_j",
     "shortcut_target",
@@ -43,12 +44,14 @@ class WaypointRow:
 
     Args:
         waypoint: 1-based position in the route (the paper's WP number).
-        outcome: ``reached``, ``skipped``, ``not_targeted`` or ``pending`` (the target at a time limit).
+        outcome: ``reached``, ``skipped``, ``passed`` or ``pending`` (the target at a time limit).
         time_on_target_s: Clock seconds with this waypoint as the target.
-        skip_time_s: Seconds on target when patience ran out (None unless skipped).
+        skip_time_s: Seconds on target when patience ran out (None unless patience gave up on it).
         distance_m: Distance driven while it was the target.
         energy_j: Energy spent while it was the target.
         shortcut_target: True when it became the target through a shortcut.
+        skip_reason: ``patience`` or ``failure`` for a skipped waypoint, else None; None too for a skip
+            read from a store written before reasons were recorded, which counts as patience's.
     """
 
     waypoint: int
@@ -58,6 +61,12 @@ class WaypointRow:
     distance_m: float
     energy_j: float
     shortcut_target: bool
+    skip_reason: str | None = None
+
+    @property
+    def gave_up(self) -> bool:
+        """True when patience gave up on this waypoint (a skip the skip statistics count)."""
+        return self.outcome == "skipped" and self.skip_reason != "failure"
 
 
 @dataclass(frozen=True, slots=True)
@@ -103,8 +112,8 @@ class TrialOutcome:
 
     @property
     def skips(self) -> int:
-        """Waypoints given up in this trial."""
-        return sum(row.outcome == "skipped" for row in self.rows)
+        """Waypoints patience gave up on in this trial (skips after a failure are not counted)."""
+        return sum(row.gave_up for row in self.rows)
 
     @property
     def reached(self) -> int:
@@ -147,6 +156,7 @@ def csv_rows(outcomes: Iterable[TrialOutcome]) -> Iterable[list[str]]:
                 row.outcome,
                 row.time_on_target_s,
                 row.skip_time_s,
+                row.skip_reason,
                 row.distance_m,
                 row.energy_j,
                 int(row.shortcut_target),

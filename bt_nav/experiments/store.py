@@ -18,6 +18,7 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
+from bt_nav.blackboard.mission import WaypointOutcome
 from bt_nav.errors import ConfigError
 from bt_nav.experiments.protocol import Overrides, TrialSpec
 from bt_nav.experiments.results import MapMark, TrialOutcome, WaypointRow
@@ -44,11 +45,16 @@ def outcome_from_json(line: str) -> TrialOutcome:
         complete=record["complete"],
         reason=record["reason"],
         elapsed_s=record["elapsed_s"],
-        rows=tuple(WaypointRow(**row) for row in record["rows"]),
+        rows=tuple(_row(row) for row in record["rows"]),
         track_east_m=tuple(record["track_east_m"]),
         track_north_m=tuple(record["track_north_m"]),
         marks=tuple(MapMark(**mark) for mark in record["marks"]),
     )
+
+
+def _row(record: dict[str, Any]) -> WaypointRow:
+    """A stored waypoint row; an outcome under its old name (`not_targeted`) reads as its current one."""
+    return WaypointRow(**{**record, "outcome": WaypointOutcome(record["outcome"]).value})
 
 
 def read_outcomes(path: Path) -> dict[TrialSpec, TrialOutcome]:

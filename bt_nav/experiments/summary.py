@@ -20,7 +20,6 @@ from bt_nav.patience import PatienceModel
 EARLIEST_QUIT_SHARE = 0.05
 """The "earliest quit" is the time by which this share of never-reached waypoints have been given up."""
 _QUIT_HORIZON_S = 600
-_LEG_OUTCOMES = ("reached", "skipped")
 
 
 def quit_time_quantile_s(model: PatienceModel, share: float) -> float:
@@ -34,8 +33,8 @@ class LegSummary:
     """How long the legs patience governs took, against the earliest quit times, and how long they are.
 
     A skip needs a leg that outlasts the robot's patience, so few legs longer than the earliest quit
-    mean few skips. A leg ends at a waypoint after the start that was reached or skipped and is neither
-    the final waypoint nor a shortcut target (patience does not apply to those).
+    mean few skips. A leg ends at a waypoint after the start that was reached or that patience gave up on
+    and is neither the final waypoint nor a shortcut target (patience does not apply to those).
 
     Args:
         times_s: Time on target of every such leg of every trial (for a skipped waypoint, its skip time).
@@ -126,7 +125,7 @@ def summarise(key: str, outcomes: Sequence[TrialOutcome]) -> ConditionSummary:
     skipped = np.zeros(waypoints)
     for outcome in outcomes:
         for row in outcome.rows:
-            skipped[row.waypoint - 1] += row.outcome == "skipped"
+            skipped[row.waypoint - 1] += row.gave_up
     return ConditionSummary(
         key=key,
         trials=len(outcomes),
@@ -156,7 +155,9 @@ def summarise_legs(outcomes: Sequence[TrialOutcome]) -> LegSummary:
         row.time_on_target_s
         for outcome in outcomes
         for row in outcome.rows
-        if 1 < row.waypoint < len(outcome.rows) and row.outcome in _LEG_OUTCOMES and not row.shortcut_target
+        if 1 < row.waypoint < len(outcome.rows)
+        and (row.outcome == "reached" or row.gave_up)
+        and not row.shortcut_target
     )
     plan = plan_for(outcomes[0].spec)
     governed = plan.waypoints[:-1]

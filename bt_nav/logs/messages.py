@@ -5,7 +5,7 @@ to its sinks (`bt_nav.logs.mcap.McapSink`, `bt_nav.logs.foxglove_live.FoxgloveSi
 
 | topic | schema | when |
 |---|---|---|
-| `/gps` | `foxglove.LocationFix` | each fresh fix (covariance: accuracy² on the diagonal) |
+| `/gps` | `foxglove.LocationFix` | each fresh fix (covariance: accuracy² east and north, altitude unknown) |
 | `/truth/fix`, `/truth/pose` | `foxglove.LocationFix`, `foxglove.PoseInFrame` | each step, simulator only |
 | `/tree` | `bt_nav.TreeStatus` | each tick: every node's status and feedback after the tick |
 | `/events` | `bt_nav.Event` | each event, as its events.jsonl line |
@@ -42,7 +42,7 @@ LOCATION_FIX = _schema(
     frame_id={"type": "string"},
     latitude={"type": "number"},
     longitude={"type": "number"},
-    altitude={"type": "number"},
+    altitude={"type": "number", "description": "unknown: see position_covariance[8]"},
     position_covariance={"type": "array", "items": {"type": "number"}, "minItems": 9, "maxItems": 9},
     position_covariance_type={
         "type": "integer",
@@ -92,18 +92,25 @@ class MessageSink(Protocol):
         ...
 
 
+DIAGONAL_KNOWN = 2
+"""foxglove.LocationFix's `position_covariance_type` for per-axis variances on the diagonal."""
+UNKNOWN_VARIANCE_M2 = 1.0e10
+"""The variance (m², a 100 km 1-sigma) that marks a LocationFix axis as unknown: the altitude."""
+
+
 def _stamp(log_time_ns: int) -> dict[str, int]:
     return {"sec": log_time_ns // 1_000_000_000, "nsec": log_time_ns % 1_000_000_000}
 
 
-def location_fix(
-    stamp: dict[str, int], frame: str, lat: float, lon: float, sigma_m: float | None
-) -> dict[str, Any]:
-    """A foxglove.LocationFix; `sigma_m` (1-sigma horizontal error) gives a diagonal covariance."""
-    variance = 0.0 if sigma_m is None else sigma_m**2
+def location_fix(stamp: dict[str, int], frame: str, lat: float, lon: float, sigma_m: float) -> dict[str, Any]:
+    """A foxglove.LocationFix with `sigma_m` (1-sigma horizontal error, 0 for truth) east and north.
+
+    bt_nav knows no altitude, so it is written as 0 m with an unknown (huge) variance, not as exact.
+    """
+    variance = sigma_m**2
     return {"timestamp": stamp, "frame_id": frame, "latitude": lat, "longitude": lon, "altitude": 0.0,
-            "position_covariance": [variance, 0.0, 0.0, 0.0, variance, 0.0, 0.0, 0.0, 0.0],
-            "position_covariance_type": 0 if sigma_m is None else 2}  # fmt: skip
+            "position_covariance": [variance, 0.0, 0.0, 0.0, variance, 0.0, 0.0, 0.0, UNKNOWN_VARIANCE_M2],
+            "position_covariance_type": DIAGONAL_KNOWN}  # fmt: skip
 
 
 def pose_in_frame(stamp: dict[str, int], east_m: float, north_m: float, heading_deg: float) -> dict[str, Any]:
@@ -171,7 +178,7 @@ class RunMessages:
         truth = step.snapshot.truth
         if {"lat_deg", "lon_deg", "east_m", "north_m", "heading_deg"} <= truth.keys():
             self._publish(
-                "/truth/fix", log_time, location_fix(stamp, "truth", truth["lat_deg"], truth["lon_deg"], None)
+                "/truth/fix", log_time, location_fix(stamp, "truth", truth["lat_deg"], truth["lon_deg"], 0.0)
             )
             pose = pose_in_frame(stamp, truth["east_m"], truth["north_m"], truth["heading_deg"])
             self._publish("/truth/pose", log_time, pose)

@@ -8,14 +8,14 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from bt_nav.blackboard.mission import Waypoint, WaypointOutcome, WaypointRecord
+from bt_nav.blackboard.mission import SkipReason, Waypoint, WaypointOutcome, WaypointRecord
 from bt_nav.logs import SUMMARY_CSV, SUMMARY_JSON
 from bt_nav.logs.jsonl import json_safe
 from bt_nav.logs.records import file_record, rounded_times
 from bt_nav.runner import MissionResult
 
-WAYPOINT_COLUMNS = ("waypoint", "waypoint_name", "outcome", "time_on_target_s", "skip_time_s", "distance_m",
-                    "energy_j", "shortcut_target")  # fmt: skip
+WAYPOINT_COLUMNS = ("waypoint", "waypoint_name", "outcome", "time_on_target_s", "skip_time_s", "skip_reason",
+                    "distance_m", "energy_j", "shortcut_target")  # fmt: skip
 
 
 def waypoint_row(record: WaypointRecord) -> dict[str, Any]:
@@ -25,6 +25,7 @@ def waypoint_row(record: WaypointRecord) -> dict[str, Any]:
         "outcome": record.outcome.value,
         "time_on_target_s": round(record.time_on_target_s, 3),
         "skip_time_s": None if record.skip_time_s is None else round(record.skip_time_s, 3),
+        "skip_reason": None if record.skip_reason is None else record.skip_reason.value,
         "distance_m": round(record.distance_m, 3),
         "energy_j": round(record.energy_j, 3),
         "shortcut_target": record.shortcut_target,
@@ -34,8 +35,13 @@ def waypoint_row(record: WaypointRecord) -> dict[str, Any]:
 def summarise(
     result: MissionResult, settings: dict[str, Any], route: Sequence[Waypoint] = ()
 ) -> dict[str, Any]:
-    """The trial's headline figures, its settings and every waypoint's record (1-based, named by `route`)."""
+    """The trial's headline figures, its settings and every waypoint's record (1-based, named by `route`).
+
+    `skipped` and `skip_times_s` count patience's give-ups only; `skipped_on_failure` counts the waypoints
+    left for a shortcut because the behaviour driving to them failed.
+    """
     records = result.records
+    skipped = [r.skip_reason for r in records if r.outcome == WaypointOutcome.SKIPPED]
     summary: dict[str, Any] = rounded_times(json_safe({
         "complete": result.complete,
         "reason": result.reason,
@@ -43,8 +49,9 @@ def summarise(
         "paused_s": round(result.paused_s, 3),
         "error": result.error,
         "reached": sum(r.outcome == WaypointOutcome.REACHED for r in records),
-        "skipped": sum(r.outcome == WaypointOutcome.SKIPPED for r in records),
-        "not_targeted": sum(r.outcome == WaypointOutcome.NOT_TARGETED for r in records),
+        "skipped": skipped.count(SkipReason.PATIENCE),
+        "skipped_on_failure": skipped.count(SkipReason.FAILURE),
+        "passed": sum(r.outcome == WaypointOutcome.PASSED for r in records),
         "distance_m": round(sum(r.distance_m for r in records), 3),
         "energy_j": round(sum(r.energy_j for r in records), 3),
         "skip_times_s": [r.skip_time_s for r in records if r.skip_time_s is not None],

@@ -212,7 +212,8 @@ def _counting_decorators() -> list[NodeType[Any]]:
 
     return [
         NodeType("patience_timeout", NoParams, patience, NodeKind.DECORATOR, "PatienceTimeout",
-                 "Fail the child when patience (the mission's serotonin level) runs out."),
+                 "Fail the child when patience (the mission's serotonin level) runs out.",
+                 shared_params=lambda ctx: ctx.patience),
         NodeType("timeout", TimeoutConfig, timeout, NodeKind.DECORATOR, "Timeout",
                  "Fail the child after `duration_s` clock seconds of RUNNING."),
         NodeType("retry", RetryParams, retry, NodeKind.DECORATOR, "Retry",

@@ -10,16 +10,18 @@
 ```
 A node's element is its bt_nav `type` (lower snake case, so it never collides with BehaviorTree.CPP's
 built-in `Sequence`, `Fallback`, ...), its `name` and parameters are attributes, and the
-TreeNodesModel declares every registered node type with one input port per parameter. Parameter values
-are written as BehaviorTree.CPP writes ports (`20.0`, `true`, `fast`); lists, mappings and null as JSON.
-Reading turns the XML into the same plain data a YAML file holds, with element lines, and hands it to
-the mission loader, so an imported tree is checked exactly as a YAML one is. Parsing uses expat through
-`xml.etree` with document types refused (no entity expansion, no external entities).
+TreeNodesModel declares every registered node type with one input port per parameter and one port per
+blackboard key its behaviours read or write. Values follow BehaviorTree.CPP's conventions
+(`bt_nav.missions.groot_ports`): `20.0`, `true`, `fast`, `{/mission/state}` for a blackboard reference,
+`json:...` for lists, mappings and a null that is not the default. Reading turns the XML into the same
+plain data a YAML file holds, with element lines, and hands it to the mission loader, so an imported tree
+is checked exactly as a YAML one is; BehaviorTree.CPP's own node types (`Fallback`, ...) are refused with
+the bt_nav node that does the same. Parsing uses expat through `xml.etree` with document types refused
+(no entity expansion, no external entities).
 """
 
 from __future__ import annotations
 
-import json
 import re
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -29,6 +31,7 @@ from xml.parsers import expat
 from pydantic.fields import FieldInfo
 
 from bt_nav.errors import ConfigError, LocatedProblem, SourceLocation, TreeLoadError
+from bt_nav.missions.groot_ports import PortTextError, blackboard_ports, port_text, port_value
 from bt_nav.missions.loader import load_tree
 from bt_nav.missions.registry import NodeKind, NodeType, Registry, default_registry
 from bt_nav.missions.schema import NodeSpec
@@ -44,26 +47,27 @@ MODEL_TAGS: dict[NodeKind, str] = {
 """The TreeNodesModel element of each node kind (bt_nav has no RUNNING-free `Condition` contract)."""
 _EXPLICIT_TAGS = frozenset({*MODEL_TAGS.values(), "Condition"})
 _PORT_TYPES: dict[object, str] = {float: "double", int: "int", bool: "bool", str: "std::string"}
+_BTCPP_NODES = {
+    "Sequence": 'sequence with memory="true"',
+    "ReactiveSequence": 'sequence with memory="false"',
+    "Fallback": 'selector with memory="true"',
+    "ReactiveFallback": 'selector with memory="false"',
+    "Parallel": "parallel",
+    "Inverter": "inverter",
+    "ForceSuccess": "failure_is_success",
+    "ForceFailure": "success_is_failure",
+    "RetryUntilSuccessful": "retry (num_failures)",
+    "Repeat": "repeat (num_success)",
+    "Timeout": "timeout (duration_s, in seconds)",
+    "RunOnce": "one_shot",
+}
+"""BehaviorTree.CPP's built-in node types that have a bt_nav equivalent, and that equivalent."""
+_FLOW = {"input_port": "read", "output_port": "written", "inout_port": "read and written"}
+"""What each port direction says about a blackboard key."""
 _NOT_IN_IDS = re.compile(r"[\x00-\x20\x7f<>&\"'/\\:*?|.]")
 """Characters BehaviorTree.CPP refuses in model and tree IDs: control characters, space, and <>&"'/\\:*?|."""
 _NOT_XML = re.compile("[^\t\n\r\x20-\ud7ff\ue000-\ufffd\U00010000-\U0010ffff]")
 """A character no XML 1.0 document may hold, even escaped."""
-
-
-def port_text(value: object) -> str:
-    """A parameter value as a port attribute: text as itself when it reads back so, anything else as JSON."""
-    if isinstance(value, str) and port_value(value) == value:
-        return value
-    return json.dumps(value, ensure_ascii=False)
-
-
-def port_value(text: str) -> object:
-    """A port attribute back to a parameter value (the inverse of `port_text`)."""
-    try:
-        value: object = json.loads(text)
-    except ValueError:
-        return text
-    return value
 
 
 # --------------------------------------------------------------------------------------------------
@@ -88,7 +92,7 @@ def export_groot2(spec: NodeSpec, tree_name: str, registry: Registry | None = No
     main = tree_id(tree_name, registry)
     root = ET.Element("root", {"BTCPP_format": FORMAT_VERSION, "main_tree_to_execute": main})
     behavior_tree = ET.SubElement(root, "BehaviorTree", {"ID": main})
-    behavior_tree.append(_node_element(spec.to_data()))
+    behavior_tree.append(_node_element(spec))
     root.append(tree_nodes_model(registry))
     ET.indent(root)
     return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
@@ -100,39 +104,47 @@ def tree_id(name: str, registry: Registry) -> str:
     return f"{candidate}_tree" if candidate in {*registry.names(), "root", "Root"} else candidate
 
 
-def _node_element(data: dict[str, Any]) -> ET.Element:
-    attributes = {"name": data["name"]}
+def _node_element(spec: NodeSpec) -> ET.Element:
+    """A node as an element: its parameters as written, but a null that is the default left out."""
+    fields = spec.node_type.params.model_fields
+    attributes = {"name": spec.name}
     attributes.update(
         {
             key: port_text(value)
-            for key, value in data.items()
-            if key not in ("type", "name", "child", "children")
+            for key, value in spec.params.model_dump(mode="json", exclude_unset=True).items()
+            if value is not None or fields[key].default is not None
         }
     )
     for key, text in attributes.items():
         unwritable = _NOT_XML.search(text)
         if unwritable is not None:
             code = f"U+{ord(unwritable.group()):04X}"
-            raise ConfigError(f"node '{data['name']}': `{key}` holds {code}, which XML 1.0 cannot carry")
-    element = ET.Element(data["type"], attributes)
-    children = [data["child"]] if "child" in data else data.get("children", [])
-    element.extend(_node_element(child) for child in children)
+            raise ConfigError(f"node '{spec.name}': `{key}` holds {code}, which XML 1.0 cannot carry")
+    element = ET.Element(spec.type, attributes)
+    element.extend(_node_element(child) for child in spec.children)
     return element
 
 
 def tree_nodes_model(registry: Registry) -> ET.Element:
-    """The TreeNodesModel element: every node type, its kind, and an input port per parameter."""
+    """The TreeNodesModel element: every node type, its kind, an input port per parameter, and its data flow.
+
+    The data flow is a port per blackboard key its behaviours declare (`groot_ports.blackboard_ports`).
+    """
     model = ET.Element("TreeNodesModel")
     for node_type in registry:
         entry = ET.SubElement(model, MODEL_TAGS[node_type.kind], {"ID": node_type.name})
         for name, field in node_type.params.model_fields.items():
             entry.append(_input_port(name, field))
+        for port in blackboard_ports(node_type):
+            element = ET.SubElement(entry, port.direction, {"name": port.name, "default": port.text})
+            element.text = f"Blackboard {port.key} ({_FLOW[port.direction]}); bt_nav does not remap it."
     return model
 
 
 def _input_port(name: str, field: FieldInfo) -> ET.Element:
     attributes = {"name": name}
-    port_type = _port_type(field.annotation)
+    nullable = _is_optional(field.annotation) and field.default is not None  # null goes out as json:null
+    port_type = None if nullable else _port_type(field.annotation)
     if port_type is not None:
         attributes["type"] = port_type
     if not field.is_required() and field.default is not None:
@@ -140,17 +152,20 @@ def _input_port(name: str, field: FieldInfo) -> ET.Element:
     port = ET.Element("input_port", attributes)
     choices = _choices(field.annotation)
     port.text = (field.description or "") + (f" One of: {', '.join(choices)}." if choices else "")
+    port.text += " Null is json:null." if nullable else ""
     return port
 
 
 def _port_type(annotation: object) -> str | None:
-    """BehaviorTree.CPP's name for a parameter's type (None for JSON-valued ones: lists, mappings)."""
+    """BehaviorTree.CPP's name for a parameter's type (None for mappings and references: any type)."""
     options = (
         [arg for arg in get_args(annotation) if arg is not type(None)] if _is_optional(annotation) else []
     )
     annotation = options[0] if len(options) == 1 else annotation
     if get_origin(annotation) is Literal:
         return "std::string"
+    if get_origin(annotation) is list and get_args(annotation)[0] in _PORT_TYPES:
+        return f"std::vector<{_PORT_TYPES[get_args(annotation)[0]]}>"
     return _PORT_TYPES.get(annotation)
 
 
@@ -320,18 +335,37 @@ class _Converter:
             )
         attributes = dict(element.attrib)
         type_name = attributes.pop("ID", "") if element.tag in _EXPLICIT_TAGS else element.tag
+        node_type: NodeType[Any] | None = self.registry.get(type_name)
+        if node_type is None and type_name in _BTCPP_NODES:
+            hint = f"did you mean {_BTCPP_NODES[type_name]}?"
+            raise self.fail(element, f"'{type_name}' is BehaviorTree.CPP's node type, not bt_nav's ({hint})")
         self.marks[path] = self.at(element)
         data: dict[str, object] = {"type": type_name}
+        flow = {port.name: port for port in blackboard_ports(node_type)} if node_type is not None else {}
         for key, text in attributes.items():
-            data[key] = text if key == "name" else port_value(text)
+            if key in flow:  # the node type's data flow, which bt_nav does not remap
+                if text.strip(" ") != flow[key].text:
+                    raise self.fail(
+                        element,
+                        f"'{key}' is blackboard key {flow[key].key}, which bt_nav does not remap: "
+                        f'write {key}="{flow[key].text}" or leave it out, actually: {text!r}',
+                    )
+                continue
+            data[key] = text if key == "name" else self.port(element, key, text)
             self.marks[(*path, key)] = self.at(element)
         children = list(element)
-        node_type: NodeType[Any] | None = self.registry.get(type_name)
         if node_type is not None and node_type.kind is NodeKind.DECORATOR and len(children) == 1:
             data["child"] = self.node(children[0], (*path, "child"))
         elif children:
             data["children"] = [self.node(child, (*path, "children", i)) for i, child in enumerate(children)]
         return data
+
+    def port(self, element: ET.Element, key: str, text: str) -> object:
+        """A parameter's value from its attribute's text (`groot_ports.port_value`), located on error."""
+        try:
+            return port_value(text)
+        except PortTextError as error:
+            raise self.fail(element, f"'{key}': {error}") from None
 
     def subtree(self, element: ET.Element, path: DataPath) -> dict[str, object]:
         """Inline the BehaviorTree a `<SubTree ID=...>` names (renamed by its `name`)."""

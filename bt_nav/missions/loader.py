@@ -11,6 +11,7 @@ raised one by one; `TreeLoadError` carries them all.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TypeVar
@@ -22,6 +23,7 @@ from pydantic import BaseModel
 from bt_nav.blackboard.command import PulseMap
 from bt_nav.blackboard.mission import Waypoint
 from bt_nav.errors import LocatedProblem, SourceLocation, TreeLoadError
+from bt_nav.geo import bearing_deg
 from bt_nav.missions.located_validation import Subject
 from bt_nav.missions.mission_checks import (
     check_unique_names,
@@ -30,7 +32,7 @@ from bt_nav.missions.mission_checks import (
     waypoint_names,
 )
 from bt_nav.missions.registry import BuildContext, Registry, default_registry
-from bt_nav.missions.schema import MissionHeader, NodeSpec, SubtreeHeader
+from bt_nav.missions.schema import MissionHeader, NodeSpec, StartPose, StartRule, SubtreeHeader
 from bt_nav.missions.tree_walker import TreeWalker, kind_of, resolve_path, validate
 from bt_nav.missions.yaml_source import SourceDocument, plain_value, read_source, yaml11_trap
 from bt_nav.patience import PatienceModel
@@ -56,6 +58,7 @@ class Mission:
         time_limit_s: Clock seconds after which the mission ends.
         pulses: The robot's RC pulse map.
         tree_spec: The validated tree, with source locations.
+        start: Where the simulated robot starts (`start_pose` resolves it on a route).
     """
 
     name: str
@@ -69,10 +72,30 @@ class Mission:
     time_limit_s: float
     pulses: PulseMap
     tree_spec: NodeSpec
+    start: StartRule | StartPose = "route_start"
+
+    def start_pose(self, waypoints: Sequence[Waypoint]) -> StartPose | None:
+        """The simulated robot's start on `waypoints` (the trial's route); None: the world route's start pose.
+
+        `first_waypoint` stands on the first waypoint facing the second (north on a one-waypoint route).
+        """
+        if isinstance(self.start, StartPose):
+            return self.start
+        if self.start == "route_start":
+            return None
+        first = waypoints[0]
+        heading = 0.0
+        if len(waypoints) > 1:
+            heading = bearing_deg(first.lat_deg, first.lon_deg, waypoints[1].lat_deg, waypoints[1].lon_deg)
+        return StartPose(lat_deg=first.lat_deg, lon_deg=first.lon_deg, heading_deg=heading)
+
+    def build_context(self) -> BuildContext:
+        """The mission-wide values its tree is built with: the patience model and the pulse map."""
+        return BuildContext(self.patience, self.pulses)
 
     def build_tree(self) -> Behaviour:
         """Fresh behaviours for the mission's tree (each call builds a new tree)."""
-        return self.tree_spec.build(BuildContext(self.patience, self.pulses))
+        return self.tree_spec.build(self.build_context())
 
 
 def load_mission(path: str | Path, root: Path | None = None, registry: Registry | None = None) -> Mission:
@@ -125,6 +148,30 @@ def load_tree(
     return spec
 
 
+def load_tree_and_context(
+    path: str | Path, root: Path | None = None, registry: Registry | None = None
+) -> tuple[NodeSpec, BuildContext]:
+    """The tree of a subtree or mission file, with the mission-wide values it is built with.
+
+    A mission file gives its own patience model and pulses (what `tree show --detail` prints for its
+    `patience_timeout` nodes); a subtree file has neither and gets the defaults.
+
+    Raises:
+        TreeLoadError: One located problem per fault, over all files.
+    """
+    session = _Session(Path(path), root, registry or default_registry())
+    if session.top_is_mission():
+        header, spec = session.load_top(MissionHeader)
+        if header is not None and spec is not None:
+            mission = _mission(Path(path), header, spec)
+            return mission.tree_spec, mission.build_context()
+    else:
+        subtree, spec = session.load_top(SubtreeHeader)
+        if subtree is not None and spec is not None:
+            return spec, BuildContext()
+    raise TreeLoadError(session.problems)
+
+
 def dump_tree(spec: NodeSpec) -> str:
     """A subtree file (`tree:` ...) holding `spec`, which loads back to the same structure."""
     return yaml.dump({"tree": spec.to_data()}, Dumper=_Dumper, sort_keys=False, allow_unicode=True)
@@ -174,6 +221,7 @@ def _mission(source: Path, header: MissionHeader, spec: NodeSpec) -> Mission:
         time_limit_s=header.control.time_limit_s,
         pulses=header.robot.pulses,
         tree_spec=spec,
+        start=header.start,
     )
 
 

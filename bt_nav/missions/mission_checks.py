@@ -9,7 +9,7 @@ import importlib
 from typing import Any
 
 from bt_nav.errors import ConfigError, LocatedProblem, SourceLocation, WorldLoadError, did_you_mean
-from bt_nav.missions.schema import MissionHeader, NodeSpec, WaypointSpec
+from bt_nav.missions.schema import MissionHeader, NodeSpec, StartPose, WaypointSpec
 from bt_nav.missions.yaml_source import SourceDocument
 
 
@@ -49,9 +49,10 @@ def check_waypoint_names(problems: list[LocatedProblem], doc: SourceDocument, he
 
 
 def check_world(problems: list[LocatedProblem], doc: SourceDocument, header: MissionHeader) -> None:
-    """Check the route against `world` where the simulator's worlds load.
+    """Check the route and the start against `world` where the simulator's worlds load.
 
-    A `world_route` must be a route of the world, and inline waypoints must lie within its extent.
+    A `world_route` must be a route of the world; inline waypoints and a start pose must lie in its mapped
+    area (`bt_nav.sim.world.World.extent_problem`).
     """
     route_name = header.route.world_route
     if header.world is None:
@@ -74,11 +75,18 @@ def check_world(problems: list[LocatedProblem], doc: SourceDocument, header: Mis
         hint = did_you_mean(route_name, list(world.routes))
         message = f"world '{header.world}' has no route '{route_name}'{hint}; known: {known}"
         problems.append(LocatedProblem(doc.location(("route", "world_route")), message))
-    for i, waypoint in enumerate(header.route.waypoints or []):
+    waypoints = header.route.waypoints or []
+    for i, (waypoint, name) in enumerate(zip(waypoints, waypoint_names(waypoints), strict=True)):
         problem = world.extent_problem(waypoint.lat_deg, waypoint.lon_deg)
         if problem:
-            where = f"'route.waypoints[{i}]' is outside world '{header.world}'"
+            where = f"'route.waypoints[{i}]' ({name}) is outside world '{header.world}'"
             problems.append(LocatedProblem(doc.location(("route", "waypoints", i)), f"{where}: {problem}"))
+    start = header.start
+    if isinstance(start, StartPose):
+        problem = world.extent_problem(start.lat_deg, start.lon_deg)
+        if problem:
+            message = f"'start' is outside world '{header.world}': {problem}"
+            problems.append(LocatedProblem(doc.location(("start",)), message))
 
 
 def _load_world(world: str) -> Any:

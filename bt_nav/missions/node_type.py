@@ -77,6 +77,8 @@ class NodeType(Generic[P]):
         default_name: The node name used when a file gives none.
         summary: One line for the JSON Schema and docs.
         check_children: Optional check of parameters that refer to children (by name).
+        shared_params: The mission-wide values the builder takes from the context, as a model (the
+            patience model of `patience_timeout`), so a drawing can show them beside the parameters.
     """
 
     name: str
@@ -86,6 +88,7 @@ class NodeType(Generic[P]):
     default_name: str
     summary: str
     check_children: ChildCheck[P] | None = None
+    shared_params: Callable[[BuildContext], BaseModel] | None = None
 
 
 def leaf_type(

@@ -12,10 +12,20 @@ import functools
 import operator
 from collections.abc import Iterator
 from dataclasses import dataclass
-from typing import Annotated, Any, ForwardRef, Literal
+from typing import Annotated, Any, ForwardRef, Literal, get_args
 
 import py_trees
-from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, create_model, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Discriminator,
+    Field,
+    Tag,
+    TypeAdapter,
+    create_model,
+    field_validator,
+    model_validator,
+)
 
 from bt_nav.blackboard.command import PulseMap
 from bt_nav.errors import SourceLocation
@@ -61,6 +71,33 @@ class RouteSpec(_Section):
         if (self.world_route is None) == (self.waypoints is None):
             raise ValueError("give either `world_route` or `waypoints`")
         return self
+
+
+StartRule = Literal["route_start", "first_waypoint"]
+"""Where the simulated robot starts: the world route's start pose (the default), or at the first waypoint."""
+
+
+class StartPose(_Section):
+    """The `start:` section as a pose: where the simulated robot starts and which way it faces."""
+
+    lat_deg: float = Field(ge=-90.0, le=90.0, description="Latitude, degrees.")
+    lon_deg: float = Field(ge=-180.0, le=180.0, description="Longitude, degrees.")
+    heading_deg: float = Field(ge=0.0, lt=360.0, description="Heading, degrees clockwise from true north.")
+
+
+def _start_member(value: object) -> str:
+    """The union member a `start:` value is checked against: a rule name, or a pose."""
+    return "rule" if isinstance(value, str) else StartPose.__name__
+
+
+StartSpec = Annotated[
+    Annotated[StartRule, Tag("rule")] | Annotated[StartPose, Tag(StartPose.__name__)],
+    Discriminator(_start_member),
+]
+"""`route_start`, `first_waypoint`, or a `StartPose`."""
+_START_CHOICES = (
+    f"{', '.join(repr(rule) for rule in get_args(StartRule))} or a pose {{lat_deg, lon_deg, heading_deg}}"
+)
 
 
 SerotoninPreset = Literal["low", "high"]
@@ -128,9 +165,24 @@ class MissionHeader(_Section):
     mission: MissionInfo
     world: str | None = Field(None, min_length=1, description="World name, e.g. 'encinitas', 'aldrich'.")
     route: RouteSpec
+    start: StartSpec = Field(
+        "route_start",
+        description="Where the simulated robot starts: 'route_start' (the world route's start pose), "
+        "'first_waypoint' (on it, facing the second), or {lat_deg, lon_deg, heading_deg}.",
+    )
     patience: PatienceSpec = Field(default_factory=PatienceSpec)
     control: ControlSpec = Field(default_factory=ControlSpec)
     robot: RobotSpec = Field(default_factory=RobotSpec)
+
+    @field_validator("start", mode="before")
+    @classmethod
+    def _known_start(cls, value: object) -> object:
+        """One message for a start that is neither a rule's name nor a mapping (not one per union member)."""
+        if isinstance(value, str) and value not in get_args(StartRule):
+            raise ValueError(f"unknown start '{value}'; known: {_START_CHOICES}")
+        if not isinstance(value, str | dict | StartPose):
+            raise ValueError(f"Expected {_START_CHOICES}, actually: {value!r}")
+        return value
 
 
 class SubtreeHeader(_Section):

@@ -1,4 +1,4 @@
-"""Double DQN over a stack of downsampled road masks (DESIGN.md §8).
+"""Double DQN over a stack of downsampled road masks (docs/design.md#road-following).
 
 The agent sees the last few road masks (1 = road), shrunk to 40 x 30 by area averaging, and (with
 `bearing`) the turn to its target as (sin, cos), and picks one of a configurable set of steering

@@ -1,4 +1,7 @@
-"""Pure reading of a road mask for road following, its reward, and its actions' turns (DESIGN.md §8)."""
+"""Pure reading of a road mask for road following, its reward, and its actions' turns.
+
+Road following is docs/design.md#road-following.
+"""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Road / non-road segmentation of the 160 x 120 camera frames (DESIGN.md §8).
+"""Road / non-road segmentation of the 160 x 120 camera frames (docs/design.md#road-following).
 
 Two segmenters with one call signature, RGB frame (H x W x 3 uint8) -> road mask (H x W bool):
 

@@ -1,4 +1,4 @@
-"""Steering laws: turn a heading error into a steering pulse (DESIGN.md §4)."""
+"""Steering laws: turn a heading error into a steering pulse (docs/design.md#coordinates-and-navigation)."""
 
 from __future__ import annotations
 

@@ -38,7 +38,7 @@ from bt_nav.sim.obstacles import REACH_SLACK_M, NearObstacles, world_obstacles
 from bt_nav.sim.robot import RobotConfig
 from bt_nav.sim.robot_file import default_robot
 from bt_nav.sim.sonar import SonarConfig
-from bt_nav.sim.world_model import FloatArray, WorldModel
+from bt_nav.sim.world_model import FloatArray, PoseModel, WorldModel
 
 TIME_EPS = 1e-9
 """Tolerance when converting clock seconds to whole physics steps."""
@@ -57,7 +57,7 @@ class SensorsConfig(BaseModel):
         0.4,
         gt=0.0,
         description="Interval between camera frames when a camera is attached (the road-following "
-        "app answered about every 400 ms, DESIGN.md §5), s.",
+        "app answered about every 400 ms, docs/design.md#the-robot), s.",
     )
 
     @model_validator(mode="after")
@@ -90,6 +90,7 @@ class BatchSimulation:
         robot: Robot parameters.
         sensors: Physics step and sensor settings.
         seeds: One seed per robot (N = len(seeds)).
+        start: A start pose instead of the route's (a mission's `start:`).
 
     Raises:
         ConfigError: For an unknown route or no seeds.
@@ -102,11 +103,13 @@ class BatchSimulation:
         robot: RobotConfig | None = None,
         sensors: SensorsConfig | None = None,
         seeds: Sequence[int] = (0,),
+        start: PoseModel | None = None,
     ) -> None:
         if not seeds:
             raise ConfigError("Expected at least one seed, actually: none")
         self.world = world
         self.route_name = _route_name(world, route_name)
+        self.start = world.starts[self.route_name] if start is None else start
         self.robot = robot if robot is not None else default_robot()
         self.sensors = sensors if sensors is not None else SensorsConfig()
         self.seeds = tuple(int(s) for s in seeds)
@@ -159,7 +162,7 @@ class BatchSimulation:
         return self._streams.camera_seeds
 
     def _start_state(self) -> kinematics.RobotState:
-        start = self.world.starts[self.route_name]
+        start = self.start
         n = len(self.seeds)
         east = np.full(n, float(start.east_m))
         north = np.full(n, float(start.north_m))

@@ -3,7 +3,8 @@
 Description:
     The phone compass reports heading relative to MAGNETIC north, so the model
     reports ``true - declination + bias + interference + noise``, wrapped to [0, 360). The robot side
-    adds the declination back from the World Magnetic Model (DESIGN.md §4), as the lab's app did.
+    adds the declination back from the World Magnetic Model, as the lab's app did
+    (docs/design.md#coordinates-and-navigation).
     Declination comes from `bt_nav.geo.declination_deg` at the world's reference point and date (it
     varies by far less than 0.01 degree across a park). The bias is drawn once per trial; the
     interference is the world's local deflection (steel, cars, buildings) at the true position.

@@ -47,7 +47,7 @@ class GpsConfig(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     period_s: float = Field(
-        1.0, gt=0.0, description="Interval between fixes: the app asked for 1000 ms (DESIGN.md §5), s."
+        1.0, gt=0.0, description="Interval between fixes: the app asked for 1000 ms (docs/design.md#time), s."
     )
     first_fix_s: float = Field(
         1.0, ge=0.0, description="Time of the first fix after the start (assumed warm start), s."

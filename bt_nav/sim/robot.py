@@ -1,7 +1,7 @@
 """Skid-steer robot: RC pulses to wheel speeds, terrain-limited motion, slip and energy.
 
-The model is the lab's robot (DESIGN.md §5): a Dagu Wild Thumper 6WD chassis whose motor controller
-receives a throttle and a steering pulse and mixes them into left and right wheel speeds. Every
+The model is the lab's robot (docs/design.md#the-robot): a Dagu Wild Thumper 6WD chassis whose motor
+controller receives a throttle and a steering pulse and mixes them into left and right wheel speeds. Every
 function works on arrays over robots, so one robot and a batch of thousands share the same maths.
 
 Description:

@@ -22,7 +22,8 @@ Episode End:
     None: the caller decides (a mission runner stops at mission end).
 
 Arguments:
-    world: Any `WorldModel`; route_name picks the start pose (the world's default if None).
+    world: Any `WorldModel`; route_name picks the start pose (the world's default if None), unless a
+        `start` pose is given.
 """
 
 from __future__ import annotations
@@ -41,7 +42,7 @@ from bt_nav.sim.batch import TIME_EPS as _TIME_EPS
 from bt_nav.sim.batch import BatchSimulation, SensorsConfig
 from bt_nav.sim.robot import RobotConfig
 from bt_nav.sim.terrain_lookup import TerrainLookup
-from bt_nav.sim.world_model import WorldModel
+from bt_nav.sim.world_model import PoseModel, WorldModel
 
 __all__ = [
     "BatchSimulation",
@@ -112,6 +113,7 @@ class Simulation:
         sensors: Physics step and sensor settings.
         seed: The one seed of every random stream of this trial.
         camera: A camera to render frames with (off when None).
+        start: A start pose instead of the route's (a mission's `start:`).
     """
 
     def __init__(
@@ -122,8 +124,10 @@ class Simulation:
         sensors: SensorsConfig | None = None,
         seed: int = 0,
         camera: CameraModel | None = None,
+        start: PoseModel | None = None,
     ) -> None:
-        self._attach(BatchSimulation(world, route_name, robot, sensors, seeds=(seed,)), 0, camera)
+        batch = BatchSimulation(world, route_name, robot, sensors, seeds=(seed,), start=start)
+        self._attach(batch, 0, camera)
 
     @classmethod
     def slot(cls, batch: BatchSimulation, index: int) -> Simulation:
@@ -150,7 +154,7 @@ class Simulation:
 
     @property
     def route_name(self) -> str:
-        """The route whose start pose was taken."""
+        """The route (its start pose is the robot's unless the simulation was given a `start`)."""
         return self.batch.route_name
 
     @property

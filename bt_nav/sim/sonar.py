@@ -1,7 +1,8 @@
 """Three forward ultrasonic sonars, ray-cast against the world's obstacles, read as the robot reads them.
 
 Description:
-    The robot carries three MaxBotix LV-MaxSonar-EZ analog sonars (left, centre, right; DESIGN.md §5).
+    The robot carries three MaxBotix LV-MaxSonar-EZ analog sonars (left, centre, right;
+    docs/design.md#the-robot).
     Each cone is sampled by a fan of rays; a cone's range is the nearest hit of its rays against the
     obstacle circles and thick segments (capsules). The LV-EZ outputs Vcc/512 volts per inch, from
     6 in (anything nearer reads 6 in) to 254 in (6.45 m); the IOIO samples it with a 10-bit ADC

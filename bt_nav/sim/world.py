@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import datetime as dt
 import itertools
+import math
 from dataclasses import dataclass
 from functools import lru_cache
 from importlib import resources
@@ -41,6 +42,7 @@ from bt_nav.sim.world_grid import (
 )
 
 __all__ = [
+    "MAP_MARGIN_M",
     "SUBPIXEL_BITS",
     "FloatArray",
     "GpsQuality",
@@ -51,6 +53,10 @@ __all__ = [
     "World",
     "load_world",
 ]
+
+MAP_MARGIN_M = 50.0
+"""How far outside a world's mapped area (the box around its features) a mission's waypoints and start may
+lie: enough for a waypoint at the edge of a park, too little to drive off the map."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -144,7 +150,8 @@ class World:
         obstacle_segments: (L, 5) array: east1_m, north1_m, east2_m, north2_m, half_thickness_m.
         sidewalk_polylines: Sidewalk centre lines, each (N, 2) east/north metres.
         sidewalk_widths_m: Width of each sidewalk, metres.
-        bounds_m: (east_min, north_min, east_max, north_max) of the raster, metres.
+        mapped_box_m: (east_min, north_min, east_max, north_max) of the features, routes and starts, metres.
+        bounds_m: (east_min, north_min, east_max, north_max) of the raster: the mapped box and the margin.
         raster: The terrain raster behind `terrain_at` and `on_sidewalk`.
     """
 
@@ -168,7 +175,7 @@ class World:
         }
         self.default_route = config.default_route
         self.starts = {
-            name: self._pose(s.lat_deg, s.lon_deg, s.heading_deg) for name, s in config.starts.items()
+            name: self.pose_at(s.lat_deg, s.lon_deg, s.heading_deg) for name, s in config.starts.items()
         }
         self.sidewalk_polylines = tuple(self._enu(s.lonlat) for s in features.sidewalks)
         self.sidewalk_widths_m = tuple(s.width_m for s in features.sidewalks)
@@ -182,7 +189,10 @@ class World:
         self._terrain_polygons = [
             (tuple(self._enu(ring) for ring in t.rings), names.index(t.terrain)) for t in features.terrain
         ]
-        self.bounds_m = self._bounds(features, config.margin_m)
+        self.mapped_box_m = self._mapped_box(features)
+        e0, n0, e1, n1 = self.mapped_box_m
+        margin_m = config.margin_m
+        self.bounds_m = (e0 - margin_m, n0 - margin_m, e1 + margin_m, n1 + margin_m)
         for field, resolution_m in (
             ("raster_resolution_m", config.raster_resolution_m),
             ("gps_resolution_m", config.gps_resolution_m),
@@ -191,7 +201,7 @@ class World:
         self.raster = self._rasterise(config.raster_resolution_m)
         self._elevation = config.elevation
         self._bowl_centre = (
-            self._pose(config.elevation.centre_lat_deg, config.elevation.centre_lon_deg, 0.0)
+            self.pose_at(config.elevation.centre_lat_deg, config.elevation.centre_lon_deg, 0.0)
             if isinstance(config.elevation, BowlElevation)
             else None
         )
@@ -199,7 +209,7 @@ class World:
         self._compass_zones = tuple(
             _CompassZone(p.east_m, p.north_m, z.radius_m, z.deviation_deg)
             for z in config.compass_interference
-            for p in (self._pose(z.lat_deg, z.lon_deg, 0.0),)
+            for p in (self.pose_at(z.lat_deg, z.lon_deg, 0.0),)
         )
 
     # ----------------------------------------------------------------------------------------------
@@ -209,7 +219,8 @@ class World:
         east, north = self.frame.to_enu(lonlat[:, 1], lonlat[:, 0])
         return _frozen(np.stack([east, north], axis=1))
 
-    def _pose(self, lat_deg: float, lon_deg: float, heading_deg: float) -> Pose:
+    def pose_at(self, lat_deg: float, lon_deg: float, heading_deg: float) -> Pose:
+        """A WGS84 position and heading as a pose in this world's frame."""
         east, north = self.frame.to_enu(lat_deg, lon_deg)
         return Pose(float(east), float(north), heading_deg)
 
@@ -221,7 +232,8 @@ class World:
                 rows.append([a[0], a[1], b[0], b[1], wall.thickness_m / 2.0])
         return np.array(rows, dtype=float).reshape(-1, 5)
 
-    def _bounds(self, features: WorldFeatures, margin_m: float) -> tuple[float, float, float, float]:
+    def _mapped_box(self, features: WorldFeatures) -> tuple[float, float, float, float]:
+        """The box around every feature, route and start pose: the area the world maps."""
         clouds = [*self.sidewalk_polylines, self.obstacle_circles[:, :2]]
         clouds += [ring for rings, _ in self._terrain_polygons for ring in rings]
         clouds += [self._enu(ring) for z in features.gps_zones for ring in z.rings]
@@ -231,8 +243,7 @@ class World:
             east, north = self.frame.to_enu([w.lat_deg for w in route], [w.lon_deg for w in route])
             clouds.append(np.stack([east, north], axis=1))
         points = np.concatenate([c for c in clouds if len(c)])
-        lo = points.min(axis=0) - margin_m
-        hi = points.max(axis=0) + margin_m
+        lo, hi = points.min(axis=0), points.max(axis=0)
         return float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1])
 
     def _grid(self, resolution_m: float, field: str) -> GridFrame:
@@ -266,8 +277,24 @@ class World:
     # queries
 
     def extent_problem(self, lat_deg: float, lon_deg: float) -> str | None:
-        """Why a position (a mission's waypoint) lies outside this world's extent, or None."""
-        return extent_problem(self.frame, lat_deg, lon_deg)
+        """Why a position (a mission's waypoint or start) lies outside this world's mapped area, or None.
+
+        The mapped area is `mapped_box_m` and `MAP_MARGIN_M` around it: beyond it the world has no paths,
+        obstacles or GPS zones, and a robot sent there drives off the map until the time limit.
+        """
+        far = extent_problem(self.frame, lat_deg, lon_deg)  # so far off that the frame's metres mislead
+        if far is not None:
+            return far
+        east, north = (float(v) for v in self.frame.to_enu(lat_deg, lon_deg))
+        e0, n0, e1, n1 = self.mapped_box_m
+        outside_m = math.hypot(max(e0 - east, 0.0, east - e1), max(n0 - north, 0.0, north - n1))
+        if outside_m <= MAP_MARGIN_M:
+            return None
+        return (
+            f"position (lat {lat_deg:.6f}, lon {lon_deg:.6f}) is {outside_m:,.0f} m outside the area"
+            f" world '{self.name}' maps (the box around its features); it may lie at most"
+            f" {MAP_MARGIN_M:g} m outside"
+        )
 
     def terrain_at(self, east_m: npt.ArrayLike, north_m: npt.ArrayLike) -> npt.NDArray[np.int_]:
         """Terrain id (index into `terrain_classes`) at each point; the default class off the map."""

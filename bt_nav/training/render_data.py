@@ -1,4 +1,6 @@
-"""Camera renders of a simulated park for training and scoring road segmenters (DESIGN.md §8).
+"""Camera renders of a simulated park for training and scoring road segmenters.
+
+Road following is docs/design.md#road-following.
 
 No pretrained weights can be downloaded, so segmenters learn from these frames: poses near the
 sidewalks, the renderer's ground-truth masks, and augmentation that varies lighting and the lens.

@@ -1,4 +1,6 @@
-"""A Gymnasium environment for learning to keep to the sidewalk from the forward camera (DESIGN.md §8).
+"""A Gymnasium environment for learning to keep to the sidewalk from the forward camera.
+
+Road following is docs/design.md#road-following.
 
 ``import bt_nav`` registers it with Gymnasium (`bt_nav.gym_registration`)::
 

@@ -1,8 +1,9 @@
 """The refresh loop: control-loop observers that draw the live view or record it for replay.
 
 `LiveView` keeps the latest step, builds a `ViewState` only when it redraws, and redraws at most
-`max_rate_hz` times per second of wall time whatever the control rate, plus at once on mission events,
-at the console's current size. Off a terminal it prints one plain line per event instead.
+`max_rate_hz` times per second of wall time whatever the control rate, plus at the end of every step
+with a mission event, at the console's current size. Its final frame leaves room under it for the
+run's closing line and the prompt. Off a terminal it prints one plain line per event instead.
 `ViewRecorder` logs a state once per clock second and once more at mission end, so a replay ends on
 the state the mission ended in.
 """
@@ -13,6 +14,7 @@ import types
 from collections.abc import Callable
 from typing import Any
 
+from rich.cells import cell_len
 from rich.console import Console, RenderableType
 from rich.live import Live
 
@@ -26,7 +28,10 @@ from bt_nav.view.state import ViewSampler
 MISSION_EVENTS = frozenset(
     {MISSION_START, "arrival", "skip", "shortcut", "obstacle", "mission_complete", MISSION_END}
 )
-"""Events that redraw the view at once; others (commands, patience draws) wait for the next redraw."""
+"""Events that redraw the view at the end of their step; others (commands, draws) wait for the next redraw.
+
+A step's events reach observers before the step itself, so a redraw at the event would draw the tick's
+tree and mission over the previous step's time (a target set in this tick "-0.1 s" ago)."""
 _TIME_TOLERANCE_S = 1e-6  # clock times summed from 0.1 s periods drift by ~1e-15 s
 
 
@@ -57,6 +62,8 @@ class LiveView:
         self.feed = EventFeed()
         self._step: StepRecord | None = None
         self._last_refresh_s: float | None = None
+        self._redraw_due = False
+        self._rows_after = 1  # lines left free under the final frame: the prompt's
         self._live = Live(console=console, auto_refresh=False) if console.is_terminal else None
 
     def __enter__(self) -> LiveView:
@@ -71,42 +78,50 @@ class LiveView:
         trace: types.TracebackType | None,
     ) -> None:
         if self._live is not None:
-            self._redraw()
+            self._redraw(reserve=self._rows_after)
             self._live.stop()
 
+    def leave_room_for(self, closing_line: str) -> None:
+        """Keep room under the final frame for `closing_line` (printed once the view closed) and the prompt.
+
+        The final frame is that much shorter than the console, so nothing of it scrolls off the screen.
+        """
+        width = max(self.console.size.width, 1)
+        self._rows_after = -(-cell_len(closing_line) // width) + 1
+
     def on_event(self, event: Event) -> None:
-        """Print the event's line off a terminal; on one, list it and redraw for mission events."""
+        """Print the event's line off a terminal; on one, list it (mission events redraw after the step)."""
         names = () if self._step is None else tuple(wp.name for wp in self._step.mission.route)
         if self._live is None:
             line = render_event_line(event, names)
             self.console.print(line, markup=False, highlight=False, soft_wrap=True)
             return
         self.feed.add(event, names)
-        if event.name in MISSION_EVENTS:
-            self._redraw()
+        self._redraw_due = self._redraw_due or event.name in MISSION_EVENTS
 
     def on_step(self, step: StepRecord) -> None:
-        """Keep the step; redraw if the last redraw is at least one interval of wall time ago."""
+        """Keep the step; redraw after a mission event or an interval of wall time after the last redraw."""
         self.sampler.observe(step)
         self._step = step
-        now = self.wall_clock.now()
-        if self._last_refresh_s is None or now - self._last_refresh_s >= self.min_interval_s:
+        last, now = self._last_refresh_s, self.wall_clock.now()
+        if self._redraw_due or last is None or now - last >= self.min_interval_s:
             self._redraw()
 
-    def frame(self) -> RenderableType | None:
-        """The view of the latest step at the console's size (the CLI prints the run's one closing line)."""
+    def frame(self, reserve: int = 0) -> RenderableType | None:
+        """The view of the latest step at the console's size, less `reserve` lines at the bottom."""
         if self._step is None:
             return None
         state = self.sampler.sample(self._step)
-        size = (self.console.size.width, self.console.size.height)
+        size = (self.console.size.width, max(self.console.size.height - reserve, 1))
         return render_view(state, self.feed.lines, size)
 
-    def _redraw(self) -> None:
-        frame = self.frame()
+    def _redraw(self, reserve: int = 0) -> None:
+        frame = self.frame(reserve)
         if self._live is None or frame is None:
             return
         self._live.update(frame, refresh=True)
         self._last_refresh_s = self.wall_clock.now()
+        self._redraw_due = False
         self.refreshes += 1
 
 

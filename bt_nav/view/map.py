@@ -7,6 +7,7 @@ a label that would touch another, or the robot, moves to the nearest free place 
 from __future__ import annotations
 
 import itertools
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -15,10 +16,12 @@ from rich.text import Text
 from bt_nav.geo import LocalFrame
 from bt_nav.view.state import LatLon, ViewState, WaypointView
 
-OUTCOME_STYLES = {"reached": "bold green", "skipped": "bold red", "not_targeted": "dim", "pending": "bold"}
+OUTCOME_STYLES = {"reached": "bold green", "skipped": "bold red", "passed": "dim", "pending": "bold"}
 ROUTE, TRACK, ROBOT = "-", ".", "@"
 _CHAR_ASPECT = 2.0  # a terminal cell is about twice as tall as it is wide
 Cell = tuple[int, int]  # (column, row)
+_NOTHING = "(nothing to draw)"
+_UNBOUNDED = 10_000  # columns a map of no north-south extent could fill
 
 
 def render_map(state: ViewState, width: int, height: int) -> Text:
@@ -29,7 +32,7 @@ def render_map(state: ViewState, width: int, height: int) -> Text:
     """
     points = [(wp.lat_deg, wp.lon_deg) for wp in state.waypoints] + list(state.track)
     if not points or width < 2 or height < 2:
-        return Text("(nothing to draw)", style="dim")
+        return Text(_NOTHING, style="dim")
     grid = [[" "] * width for _ in range(height)]
     styles: dict[Cell, str] = {}
     to_cell = _cell_mapper(points, width, height)
@@ -57,6 +60,23 @@ def render_map(state: ViewState, width: int, height: int) -> Text:
     return _grid_text(grid, styles)
 
 
+def natural_width(state: ViewState, rows: int) -> int:
+    """Columns the map fills at `rows` rows, so the layout gives it no more width than it can use.
+
+    Its points' east-west extent at the scale their north-south extent takes in those rows (one metre
+    scale for both axes), and a column for a label at the edge.
+    """
+    points = [(wp.lat_deg, wp.lon_deg) for wp in state.waypoints] + list(state.track)
+    if not points:
+        return len(_NOTHING)
+    lat, lon = np.array(points, dtype=float).T
+    east, north = LocalFrame(float(lat.mean()), float(lon.mean())).to_enu(lat, lon)
+    north_span = float(np.ptp(north)) / _CHAR_ASPECT
+    if north_span <= 0.0 or rows < 2:
+        return _UNBOUNDED
+    return math.ceil(float(np.ptp(east)) * (rows - 1) / north_span) + 2
+
+
 SYMBOL_LEGEND = Text.assemble(
     (ROUTE, "dim"), " route  ", (TRACK, "dim"), " track  ", (ROBOT, "bold yellow"), " robot"
 )
@@ -74,7 +94,7 @@ def render_legend(state: ViewState, width: int) -> Text:
     items += [
         Text.assemble(("green", OUTCOME_STYLES["reached"]), " reached"),
         Text.assemble(("red", OUTCOME_STYLES["skipped"]), " skipped"),
-        Text.assemble(("dim", OUTCOME_STYLES["not_targeted"]), " passed"),
+        Text.assemble(("dim", OUTCOME_STYLES["passed"]), " passed"),
         Text.assemble(("inverse", "reverse"), " target"),
     ]
     return wrap_items(items, width)

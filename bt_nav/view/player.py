@@ -126,12 +126,12 @@ class ReplayPlayer:
         return self.frames[self.index]
 
     def status(self) -> str:
-        """The status line: play state, speed, clock, and the keys."""
+        """The status line: play state, speed, clock, and the keys (space offers what it does now)."""
         speed = "max" if math.isinf(self.speed) else f"{self.speed:g}x"
-        state = "playing" if self.playing else "paused"
+        state, space = ("playing", "pause") if self.playing else ("paused", "play")
         frame, last = self.frames[self.index], self.frames[-1]
         return (f"replay {state} {speed}  {frame.t_s:.1f} / {last.t_s:.1f} s  "
-                "space pause  ←/→ step  q quit")  # fmt: skip
+                f"space {space}  ←/→ step  q quit")  # fmt: skip
 
     def _log_time(self) -> float:
         wall0, log0 = self._anchor

@@ -1,11 +1,11 @@
-"""A progress bar for runs without the live view: waypoints settled, clock time, ETA."""
+"""A progress bar for runs without the live view: route progress, waypoints reached and skipped, sim time."""
 
 from __future__ import annotations
 
 import types
 
 from rich.console import Console
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
 from bt_nav.blackboard.events import Event
 from bt_nav.blackboard.mission import WaypointOutcome
@@ -14,9 +14,11 @@ from bt_nav.runner import StepRecord
 
 
 class MissionProgress:
-    """A `LoopObserver` showing how many waypoints are settled (reached, skipped or passed over).
+    """A `LoopObserver` showing the route's progress and its waypoints reached and skipped.
 
-    Redrawn at most `max_rate_hz` times per wall second; use it as a context manager around the run.
+    The bar fills with the waypoints settled (reached, skipped or passed over by a shortcut); the counts
+    beside it are the telemetry's and the closing line's, so a shortcut never reads as arrivals. Redrawn
+    at most `max_rate_hz` times per wall second; use it as a context manager around the run.
 
     Args:
         console: The terminal to draw on.
@@ -29,11 +31,12 @@ class MissionProgress:
         self, console: Console, waypoints: int, max_rate_hz: float = 10.0, wall_clock: Clock | None = None
     ) -> None:
         self.progress = Progress(
-            TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
+            TextColumn("[bold]{task.description}"), BarColumn(),
+            TextColumn("{task.fields[reached]} reached, {task.fields[skipped]} skipped of {task.total:.0f}"),
             TextColumn("sim {task.fields[sim_s]:.0f} s"), TimeElapsedColumn(),
             console=console, auto_refresh=False,
         )  # fmt: skip
-        self.task = self.progress.add_task("waypoints", total=waypoints, sim_s=0.0)
+        self.task = self.progress.add_task("waypoints", total=waypoints, sim_s=0.0, reached=0, skipped=0)
         self.min_interval_s = 1.0 / max_rate_hz
         self.wall_clock = wall_clock or WallClock()
         self._next_redraw_s = 0.0
@@ -60,6 +63,8 @@ class MissionProgress:
         if now < self._next_redraw_s and not step.mission.complete:
             return
         self._next_redraw_s = now + self.min_interval_s
-        settled = sum(record.outcome != WaypointOutcome.PENDING for record in step.mission.records)
-        self.progress.update(self.task, completed=settled, sim_s=step.t_s)
+        outcomes = [record.outcome for record in step.mission.records]
+        reached, skipped = outcomes.count(WaypointOutcome.REACHED), outcomes.count(WaypointOutcome.SKIPPED)
+        settled = len(outcomes) - outcomes.count(WaypointOutcome.PENDING)
+        self.progress.update(self.task, completed=settled, sim_s=step.t_s, reached=reached, skipped=skipped)
         self.progress.refresh()

@@ -6,6 +6,7 @@ picture from the same state, and tests check it on a recording console of a fixe
 
 from __future__ import annotations
 
+import textwrap
 from collections.abc import Sequence
 
 from rich.console import Group, RenderableType
@@ -15,35 +16,47 @@ from rich.table import Table
 from rich.text import Text
 
 from bt_nav.blackboard.events import Event
-from bt_nav.view.layout import PANEL_SIDES, ViewGeometry, compute_geometry
-from bt_nav.view.map import SYMBOL_LEGEND, render_legend, render_map
+from bt_nav.view.layout import PANEL_BORDER, PANEL_SIDES, ViewGeometry, compute_geometry, feedback_lines
+from bt_nav.view.map import SYMBOL_LEGEND, natural_width, render_legend, render_map
 from bt_nav.view.state import Telemetry, TreeRow, ViewState
 
 STATUS_STYLES = {"SUCCESS": "green", "FAILURE": "red", "RUNNING": "yellow", "INVALID": "dim"}
 STATUS_GLYPHS = {"SUCCESS": "✔", "FAILURE": "✘", "RUNNING": "●", "INVALID": "·"}
 _GLYPH_LEGEND = "✔ success  ✘ failure  ● running  · not ticked"
 _BORDER = "blue"
+_EVENT_INDENT = len("   0.0 s ")  # an event's wrapped lines start under its name
 
 
-def render_tree(state: ViewState, width: int | None = None, height: int | None = None) -> Panel:
-    """The tree, one node a line: status glyph and colour, running branch in bold, feedback dimmed."""
+def render_tree(
+    state: ViewState,
+    width: int | None = None,
+    height: int | None = None,
+    wrapped: frozenset[int] = frozenset(),
+) -> Panel:
+    """The tree, one node a line: status glyph and colour, running branch in bold, feedback dimmed.
+
+    The feedback of the rows in `wrapped` goes on lines of its own under them (see `feedback_lines`).
+    """
     text = Text(no_wrap=True, overflow="ellipsis")
     for index, row in enumerate(state.tree):
         if index:
             text.append("\n")
-        text.append_text(_tree_line(row))
+        under = index in wrapped and width is not None
+        text.append_text(_tree_line(row, feedback=not under))
+        for part in feedback_lines(row, width - PANEL_SIDES) if under and width is not None else ():
+            text.append("\n" + part, style="dim")
     fits = width is None or len(_GLYPH_LEGEND) + 4 <= width - PANEL_SIDES
     subtitle = Text(_GLYPH_LEGEND, style="dim") if fits else None
     return Panel(text, title="tree", subtitle=subtitle, border_style=_BORDER, width=width, height=height)
 
 
-def _tree_line(row: TreeRow) -> Text:
+def _tree_line(row: TreeRow, feedback: bool = True) -> Text:
     style = STATUS_STYLES.get(row.status, "")
     line = Text("  " * row.depth)
     line.append(f"{STATUS_GLYPHS.get(row.status, '?')} ", style=style)
     line.append(row.name, style=f"bold {style} on grey15" if row.on_running_branch else style)
     line.append(f" {row.status}", style=style)
-    if row.feedback:
+    if row.feedback and feedback:
         line.append(f"  {row.feedback}", style="dim")
     return line
 
@@ -73,8 +86,8 @@ def telemetry_rows(state: ViewState, compact: bool = False) -> list[tuple[str, s
         return [
             ("time", f"{state.t_s:.1f} s ({speed}), {tm.mode}"),
             ("position", _position(tm, compact=True)),
-            ("target", "none (complete)" if tm.target_index is None else
-             f"{_target(tm)}, bearing {_deg(tm.bearing_deg)}"),
+            ("target", f"{'none (complete)' if tm.target_index is None else _target(tm)}, "
+                       f"bearing {_deg(tm.bearing_deg)}"),
             ("heading", f"{_deg(tm.heading_deg)}, command {tm.throttle_us}/{tm.steering_us} µs"),
             ("patience", f"{tm.time_on_target_s:.1f} s on target, p {p_wait}"),
             ("last draw", "none" if draw is None else
@@ -150,8 +163,27 @@ def view_geometry(state: ViewState, width: int, height: int, footer_height: int 
     """The panel sizes `render_view` uses for this state on a `width` x `height` console."""
     return compute_geometry(
         width, height, state.tree, TELEMETRY_ROWS,
-        lambda legend_width: len(render_legend(state, legend_width).split()), footer_height,
+        lambda legend_width: len(render_legend(state, legend_width).split()),
+        lambda rows: natural_width(state, rows), footer_height,
     )  # fmt: skip
+
+
+def event_lines(events: Sequence[str], width: int, rows: int) -> list[str]:
+    """The newest events whole on at most `rows` lines of `width` cells, each wrapped under its name.
+
+    Args:
+        events: Event lines (see `bt_nav.view.feed`), oldest first.
+        width: Cells a line may take.
+        rows: Lines to fill; when the newest event alone needs more, its first `rows` lines.
+    """
+    shown: list[str] = []
+    indent = " " * min(_EVENT_INDENT, width // 3)
+    for event in reversed(events):
+        lines = textwrap.wrap(event, max(width, 1), subsequent_indent=indent)
+        if len(shown) + len(lines) > rows:
+            return shown or lines[:rows]
+        shown = lines + shown
+    return shown
 
 
 def render_view(
@@ -172,12 +204,12 @@ def render_view(
         A renderable for a console or `rich.live.Live`.
     """
     geo = view_geometry(state, *size, footer_height=len(footer))
-    left: list[RenderableType] = [render_tree(state, geo.tree_width, geo.tree_height)]
+    left: list[RenderableType] = [render_tree(state, geo.tree_width, geo.tree_height, geo.wrapped)]
     telemetry = render_telemetry(state, geo.compact, None, geo.telemetry_height)
     right: list[RenderableType] = []
     (left if geo.telemetry_left else right).append(telemetry)
     if geo.events_height:
-        shown = list(recent_events)[-(geo.events_height - 2) :]
+        shown = event_lines(recent_events, geo.tree_width - PANEL_SIDES, geo.events_height - PANEL_BORDER)
         events = Text("\n".join(shown) or "none yet", no_wrap=True, overflow="ellipsis")
         left.append(_panel(events, "events", geo.tree_width, geo.events_height))
     if geo.map_size[1] > 0:

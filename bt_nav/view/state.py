@@ -2,22 +2,23 @@
 
 A `ViewState` is built from a `StepRecord` and a py_trees `SnapshotVisitor` (whose `visited` map keeps
 the status each node returned in this tick, so a child cancelled by its decorator in the same tick still
-shows what it did; DESIGN.md §9). It holds plain values only, so it can be logged as JSON and replayed.
+shows what it did; docs/design.md#working-with-py_trees). It holds plain values only, so it can be
+logged as JSON and replayed.
 """
 
 from __future__ import annotations
 
 from collections import deque
 from collections.abc import Iterator, Mapping, Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from typing import Any
 
 import py_trees
 from py_trees.common import Status
 
 from bt_nav.behaviours.patience_timeout import PatienceTimeout
-from bt_nav.blackboard.mission import MissionState, WaypointOutcome
-from bt_nav.blackboard.sensors import SensorSnapshot
+from bt_nav.blackboard.mission import MissionState, Waypoint, WaypointOutcome
+from bt_nav.blackboard.sensors import GpsFix, SensorSnapshot
 from bt_nav.errors import BtNavError
 from bt_nav.geo import distance_and_bearing
 from bt_nav.patience import PatienceDecision
@@ -73,7 +74,7 @@ class WaypointView:
         name: Waypoint label (``WP1``, ...).
         lat_deg: Latitude in degrees.
         lon_deg: Longitude in degrees.
-        outcome: A `WaypointOutcome` value (``pending``, ``reached``, ``skipped``, ``not_targeted``).
+        outcome: A `WaypointOutcome` value (``pending``, ``reached``, ``skipped``, ``passed``).
     """
 
     name: str
@@ -172,7 +173,7 @@ class ViewState:
         return cls(
             t_s=step.t_s,
             speedup=speedup,
-            tree=tuple(_tree_rows(root, visitor.visited)),
+            tree=_mission_root(tuple(_tree_rows(root, visitor.visited)), step.mission),
             telemetry=_telemetry(step, _patience_decision(root)),
             waypoints=_waypoints(step.mission),
             track=tuple(track),
@@ -197,7 +198,10 @@ class ViewState:
                 speedup=None if data["speedup"] is None else float(data["speedup"]),
                 tree=tuple(TreeRow(**row) for row in data["tree"]),
                 telemetry=Telemetry(**telemetry, last_draw=None if draw is None else DrawView(**draw)),
-                waypoints=tuple(WaypointView(**wp) for wp in data["waypoints"]),
+                waypoints=tuple(  # the outcome read as a `WaypointOutcome`, so old logs' names still load
+                    WaypointView(**{**wp, "outcome": WaypointOutcome(wp["outcome"]).value})
+                    for wp in data["waypoints"]
+                ),
                 track=tuple((float(lat), float(lon)) for lat, lon in data["track"]),
             )
         except (KeyError, TypeError, ValueError) as error:
@@ -230,7 +234,8 @@ class ViewSampler:
     """Turns control steps into view states: owns the snapshot visitor and the track.
 
     The visitor is attached to the loop's tree at the first step it sees, so that step's tree rows
-    show as not ticked; every later step shows what each node returned.
+    show as not ticked; every later step shows what each node returned. Once the mission is complete
+    the bearing shown is the last known one, to the final target from the last fix before arrival.
 
     Args:
         speedup: Simulated seconds per wall second, for display.
@@ -241,12 +246,16 @@ class ViewSampler:
         self.speedup = speedup
         self.visitor = py_trees.visitors.SnapshotVisitor()
         self.track = TrackBuffer(max_track_points)
+        self._last_leg: tuple[GpsFix, Waypoint] | None = None
 
     def observe(self, step: StepRecord) -> None:
-        """Note a step: attach the visitor to its tree if needed and extend the track."""
+        """Note a step: attach the visitor to its tree if needed, extend the track, keep the last leg."""
         if self.visitor not in step.tree.visitors:
             step.tree.visitors.append(self.visitor)
         self.track.add(step.snapshot)
+        target, fix = step.mission.target, step.snapshot.gps
+        if target is not None and fix is not None:
+            self._last_leg = (fix, target)
 
     @property
     def ready(self) -> bool:
@@ -255,7 +264,12 @@ class ViewSampler:
 
     def sample(self, step: StepRecord) -> ViewState:
         """The view state of a step already observed."""
-        return ViewState.from_step(step, self.visitor, self.speedup, self.track.points)
+        state = ViewState.from_step(step, self.visitor, self.speedup, self.track.points)
+        if state.telemetry.target_index is not None or self._last_leg is None:
+            return state
+        fix, target = self._last_leg
+        _, bearing = distance_and_bearing(fix.lat_deg, fix.lon_deg, target.lat_deg, target.lon_deg)
+        return replace(state, telemetry=replace(state.telemetry, bearing_deg=bearing))
 
 
 def _walk(node: Behaviour, depth: int = 0) -> Iterator[tuple[int, Behaviour]]:
@@ -275,6 +289,19 @@ def _tree_rows(root: Behaviour, visited: Mapping[Any, Status]) -> Iterator[TreeR
             feedback=node.feedback_message,
             on_running_branch=status == Status.RUNNING,
         )
+
+
+def _mission_root(rows: tuple[TreeRow, ...], mission: MissionState) -> tuple[TreeRow, ...]:
+    """The root's row as RUNNING while the mission goes on, its feedback saying what the tick returned.
+
+    The root returns SUCCESS in the tick that chooses a shortcut (its navigate branch succeeded), which
+    would read as the mission's end; only the finish branch of a complete mission ends it.
+    """
+    if not rows or mission.complete or rows[0].status in ("RUNNING", "INVALID"):
+        return rows
+    root = rows[0]
+    feedback = f"tick returned {root.status}"
+    return (replace(root, status="RUNNING", feedback=feedback, on_running_branch=True), *rows[1:])
 
 
 def _patience_decision(root: Behaviour) -> PatienceDecision | None:

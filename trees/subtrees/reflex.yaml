@@ -1,5 +1,5 @@
 # yaml-language-server: $schema=../../docs/mission.schema.json
-# The sonar obstacle reflex (DESIGN.md §5): while a sonar reads under 10 inches, stop or swerve.
+# The sonar obstacle reflex (docs/design.md#the-robot): while a sonar reads under 10 inches, stop or swerve.
 description: Obstacle reflex; included by every shipped mission as its highest-priority branch.
 tree:
   type: sequence

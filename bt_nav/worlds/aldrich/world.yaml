@@ -1,6 +1,6 @@
 # Aldrich Park, University of California, Irvine: a sunken bowl ringed by tall buildings and trees,
 # where GPS is biased and noisy, worst near the first waypoints of the road-following loop
-# (paper §Results; DESIGN.md §6). Geometry is in world.geojson; sources in ../SOURCES.md.
+# (docs/design.md#the-parks). Geometry is in world.geojson; sources in ../SOURCES.md.
 name: aldrich
 title: Aldrich Park, UC Irvine
 

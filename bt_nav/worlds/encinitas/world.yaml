@@ -1,4 +1,4 @@
-# Encinitas Community Park, Encinitas CA: the paper's flat, open-sky park (DESIGN.md §6).
+# Encinitas Community Park, Encinitas CA: the paper's flat, open-sky park (docs/design.md#the-parks).
 # Geometry (sidewalks, terrain areas, obstacles, GPS zones, the route) is in world.geojson beside
 # this file; see ../SOURCES.md for where each part comes from.
 name: encinitas
