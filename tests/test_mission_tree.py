@@ -36,6 +36,7 @@ def test_mission_complete_and_stop() -> None:
 def test_mission_complete_counts_reached_and_skipped_waypoints_as_the_telemetry_does() -> None:
     harness = BehaviourHarness(MissionComplete(), route=line_route(4))
     harness.mission.mark_reached(1.0)
+    harness.mission.give_up()  # patience ran out on WP2
     harness.mission.mark_skipped(70.0, 3)  # WP2 skipped, WP3 passed over: the target index is 3
     assert harness.tick() == Status.FAILURE
     assert harness.root.feedback_message == "1 reached, 1 skipped"

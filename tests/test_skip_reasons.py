@@ -6,6 +6,7 @@ import csv
 import json
 from pathlib import Path
 
+from bt_nav.blackboard.mission import MissionState, Tally, Waypoint
 from bt_nav.experiments.protocol import TrialSpec
 from bt_nav.experiments.results import CSV_COLUMNS, TrialOutcome, WaypointRow, csv_rows
 from bt_nav.logs.jsonl import read_events
@@ -75,3 +76,14 @@ def test_trial_statistics_count_patience_give_ups_only() -> None:
     assert [(r["outcome"], r["skip_reason"]) for r in table] == [
         ("skipped", "failure"), ("skipped", "patience"), ("reached", "")
     ]  # fmt: skip
+
+
+def test_every_view_counts_a_failed_drive_apart_from_patiences_skips() -> None:
+    route = tuple(Waypoint(33.0 + i * 1e-3, -117.0, f"WP{i + 1}") for i in range(4))
+    mission = MissionState.start(route, 0.0)
+    mission.mark_skipped(1.0, 2)  # the drive to WP1 failed
+    mission.give_up()
+    mission.mark_skipped(80.0, 3)  # patience ran out on WP3
+    assert mission.tally() == Tally(reached=0, skipped=1, failed=1)
+    assert str(mission.tally()) == "0 reached, 1 skipped, 1 failed"
+    assert str(Tally(4, 1, 0)) == "4 reached, 1 skipped"  # no failures: the count the paper's runs need

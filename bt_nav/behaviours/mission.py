@@ -7,7 +7,7 @@ from py_trees.common import Status
 from bt_nav.behaviours.base import NavBehaviour
 from bt_nav.blackboard import keys
 from bt_nav.blackboard.command import MotorCommand
-from bt_nav.blackboard.mission import MissionState, WaypointOutcome
+from bt_nav.blackboard.mission import MissionState
 
 
 class AdvanceWaypoint(NavBehaviour):
@@ -59,12 +59,9 @@ class MissionComplete(NavBehaviour):
         self.reads(keys.MISSION)
 
     def update(self) -> Status:
-        """Test the mission state; the feedback counts reached and skipped waypoints as the telemetry does."""
+        """Test the mission state; the feedback counts the waypoints as the telemetry does (`Tally`)."""
         mission: MissionState = self.board.get(keys.MISSION)
-        outcomes = [record.outcome for record in mission.records]
-        reached, skipped = outcomes.count(WaypointOutcome.REACHED), outcomes.count(WaypointOutcome.SKIPPED)
-        template = "complete: {} reached, {} skipped" if mission.complete else "{} reached, {} skipped"
-        self.say(template, reached, skipped)
+        self.say("complete: {}" if mission.complete else "{}", mission.tally())
         return Status.SUCCESS if mission.complete else Status.FAILURE
 
 

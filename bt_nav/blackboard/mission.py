@@ -51,6 +51,20 @@ class SkipReason(StrEnum):
     FAILURE = "failure"
 
 
+@dataclass(frozen=True, slots=True)
+class Tally:
+    """How many waypoints were reached, skipped by patience, and left after the drive to them failed."""
+
+    reached: int = 0
+    skipped: int = 0
+    failed: int = 0
+
+    def __str__(self) -> str:
+        """``4 reached, 1 skipped`` (``, 1 failed`` only when a drive failed), as every view counts."""
+        text = f"{self.reached} reached, {self.skipped} skipped"
+        return f"{text}, {self.failed} failed" if self.failed else text
+
+
 @dataclass(slots=True)
 class WaypointRecord:
     """Per-waypoint bookkeeping: outcome, time spent heading to it, where the robot gave up.
@@ -144,6 +158,19 @@ class MissionState:
     def patience_governed(self) -> bool:
         """Patience applies unless the target is the final waypoint or a shortcut target."""
         return not self.complete and not self.is_final_target and self.mode == "route"
+
+    def tally(self) -> Tally:
+        """The waypoints reached, skipped by patience and left after a failure so far."""
+        reached = skipped = failed = 0
+        for record in self.records:
+            if record.outcome is WaypointOutcome.REACHED:
+                reached += 1
+            elif record.outcome is WaypointOutcome.SKIPPED:
+                if record.skip_reason is SkipReason.FAILURE:
+                    failed += 1
+                else:
+                    skipped += 1
+        return Tally(reached, skipped, failed)
 
     def time_on_target(self, now_s: float) -> float:
         """Seconds since the current target was set, less the link pauses since then."""

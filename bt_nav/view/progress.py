@@ -8,7 +8,7 @@ from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
 from bt_nav.blackboard.events import Event
-from bt_nav.blackboard.mission import WaypointOutcome
+from bt_nav.blackboard.mission import Tally, WaypointOutcome
 from bt_nav.clock import Clock, WallClock
 from bt_nav.runner import StepRecord
 
@@ -32,11 +32,11 @@ class MissionProgress:
     ) -> None:
         self.progress = Progress(
             TextColumn("[bold]{task.description}"), BarColumn(),
-            TextColumn("{task.fields[reached]} reached, {task.fields[skipped]} skipped of {task.total:.0f}"),
+            TextColumn("{task.fields[counts]} of {task.total:.0f}"),
             TextColumn("sim {task.fields[sim_s]:.0f} s"), TimeElapsedColumn(),
             console=console, auto_refresh=False,
         )  # fmt: skip
-        self.task = self.progress.add_task("waypoints", total=waypoints, sim_s=0.0, reached=0, skipped=0)
+        self.task = self.progress.add_task("waypoints", total=waypoints, sim_s=0.0, counts=str(Tally()))
         self.min_interval_s = 1.0 / max_rate_hz
         self.wall_clock = wall_clock or WallClock()
         self._next_redraw_s = 0.0
@@ -63,8 +63,8 @@ class MissionProgress:
         if now < self._next_redraw_s and not step.mission.complete:
             return
         self._next_redraw_s = now + self.min_interval_s
-        outcomes = [record.outcome for record in step.mission.records]
-        reached, skipped = outcomes.count(WaypointOutcome.REACHED), outcomes.count(WaypointOutcome.SKIPPED)
-        settled = len(outcomes) - outcomes.count(WaypointOutcome.PENDING)
-        self.progress.update(self.task, completed=settled, sim_s=step.t_s, reached=reached, skipped=skipped)
+        pending = sum(record.outcome is WaypointOutcome.PENDING for record in step.mission.records)
+        settled = len(step.mission.records) - pending
+        counts = str(step.mission.tally())
+        self.progress.update(self.task, completed=settled, sim_s=step.t_s, counts=counts)
         self.progress.refresh()

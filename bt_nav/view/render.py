@@ -16,6 +16,7 @@ from rich.table import Table
 from rich.text import Text
 
 from bt_nav.blackboard.events import Event
+from bt_nav.blackboard.mission import Tally
 from bt_nav.view.layout import PANEL_BORDER, PANEL_SIDES, ViewGeometry, compute_geometry, feedback_lines
 from bt_nav.view.map import SYMBOL_LEGEND, natural_width, render_legend, render_map
 from bt_nav.view.state import Telemetry, TreeRow, ViewState
@@ -79,7 +80,7 @@ def telemetry_rows(state: ViewState, compact: bool = False) -> list[tuple[str, s
     tm = state.telemetry
     speed = "max" if state.speedup is None else f"{state.speedup:g}x"
     p_wait = "exempt" if tm.p_wait is None else f"{tm.p_wait:.3f}"
-    counts = f"{tm.arrivals} reached, {tm.skips} skipped of {len(state.waypoints)}"
+    counts = f"{Tally(tm.arrivals, tm.skips, tm.failures)} of {len(state.waypoints)}"
     if compact:
         draw = tm.last_draw
         verdict = "none" if draw is None else "quit" if draw.quit else "wait"
@@ -155,7 +156,8 @@ def closing_summary(state: ViewState, end: Event, start_s: float = 0.0) -> str:
         how += f" ({end.fields['error']})"
     return (
         f"mission {how} after {end.t_s - start_s:.1f} s: reached {tm.arrivals} of {len(state.waypoints)}, "
-        f"skipped {tm.skips}; driven {tm.driven_m:.0f} m, {tm.energy_j:.0f} J"
+        f"skipped {tm.skips}{f', failed {tm.failures}' if tm.failures else ''}; driven {tm.driven_m:.0f} m, "
+        f"{tm.energy_j:.0f} J"
     )
 
 

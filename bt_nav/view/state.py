@@ -100,13 +100,14 @@ class Telemetry:
         time_on_target_s: Clock seconds since the target was set.
         p_wait: p(wait|t) at the time on target, when patience governs the target.
         last_draw: The latest patience draw on this target.
-        skips: Waypoints skipped so far.
+        skips: Waypoints skipped by patience so far.
         arrivals: Waypoints reached so far.
         energy_j: Energy spent so far, joules.
         driven_m: Distance driven so far, metres.
         mode: ``route`` or ``shortcut``.
         throttle_us: Throttle pulse sent this step, µs.
         steering_us: Steering pulse sent this step, µs.
+        failures: Waypoints left after the drive to them failed (not patience's skips).
     """
 
     lat_deg: float | None
@@ -128,6 +129,7 @@ class Telemetry:
     mode: str
     throttle_us: int
     steering_us: int
+    failures: int = 0  # after the fields of logs written before it was counted
 
 
 @dataclass(frozen=True, slots=True)
@@ -322,7 +324,7 @@ def _telemetry(step: StepRecord, decision: PatienceDecision | None) -> Telemetry
     if not mission.patience_governed:
         decision = None
     last = decision.draws[-1] if decision is not None and decision.draws else None
-    outcomes = [record.outcome for record in mission.records]
+    tally = mission.tally()
     return Telemetry(
         lat_deg=None if fix is None else fix.lat_deg,
         lon_deg=None if fix is None else fix.lon_deg,
@@ -336,13 +338,14 @@ def _telemetry(step: StepRecord, decision: PatienceDecision | None) -> Telemetry
         time_on_target_s=on_target,
         p_wait=None if decision is None else decision.survival_at(on_target),
         last_draw=None if last is None else DrawView(last.t_s, last.survival, last.u, last.quit),
-        skips=outcomes.count(WaypointOutcome.SKIPPED),
-        arrivals=outcomes.count(WaypointOutcome.REACHED),
+        skips=tally.skipped,
+        arrivals=tally.reached,
         energy_j=sum(record.energy_j for record in mission.records),
         driven_m=sum(record.distance_m for record in mission.records),
         mode=mission.mode,
         throttle_us=step.command.throttle_us,
         steering_us=step.command.steering_us,
+        failures=tally.failed,
     )
 
 
