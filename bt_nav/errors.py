@@ -93,6 +93,10 @@ class DriverTimeout(DriverError):
     """A request to a device got no answer in time; the message names the command."""
 
 
+class ArmingRefused(DriverError):
+    """An autopilot refused to arm at mission start; the message gives its reason. No command was sent."""
+
+
 class LinkDown(DriverError):
     """A device's link is down and being re-established; the control loop pauses rather than ends."""
 

@@ -76,8 +76,10 @@ class RunSettings(BaseSettings):
     serotonin: str | None = Field(None, description="low, high or a level in [0, 1].")
     seed: int = Field(0, ge=0, description="Seed of every random stream of the trial.")
     speed: str = Field("max", description=SPEEDS_HELP)
-    driver: Literal["sim", "ioio"] = Field(
-        "sim", description="Simulator, or the IOIO robot named by --port/--phone/--gps (see --hardware)."
+    driver: Literal["sim", "ioio", "mavlink"] = Field(
+        "sim",
+        description="Simulator, or the IOIO robot named by --port/--phone/--gps, or an ArduPilot vehicle "
+        "at --port (see --hardware).",
     )
     hardware: Path | None = Field(
         None, description="Hardware file naming the robot's motors and sensor sources (a robot run)."
@@ -97,7 +99,9 @@ class RunSettings(BaseSettings):
         allow_inf_nan=False,
         description="Longest board link drop that pauses the mission.",
     )
-    port: str | None = Field(None, description="Serial URL of the IOIO board (driver ioio).")
+    port: str | None = Field(
+        None, description="Serial URL of the IOIO board (driver ioio) or the autopilot's (driver mavlink)."
+    )
     phone: str | None = Field(None, description="HOST:PORT the phone bridge listens on (driver ioio).")
     phone_token: str | None = Field(None, description="Shared secret of the phone bridge (driver ioio).")
     gps: str | None = Field(

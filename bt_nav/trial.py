@@ -185,8 +185,15 @@ def robot_hardware(settings: RunSettings) -> HardwareFile | None:
     if settings.driver == "sim":
         return None
     if settings.port is None:
-        raise ConfigError("driver 'ioio' needs the board's serial URL: --port /dev/rfcomm0 (or BT_NAV_PORT)")
-    return shorthand_hardware(settings.port, settings.phone, settings.phone_token, settings.gps)
+        needs = (
+            "the autopilot's connection: --port tcp:127.0.0.1:5760"
+            if settings.driver == "mavlink"
+            else "the board's serial URL: --port /dev/rfcomm0"
+        )
+        raise ConfigError(f"driver {settings.driver!r} needs {needs} (or BT_NAV_PORT)")
+    return shorthand_hardware(
+        settings.port, settings.phone, settings.phone_token, settings.gps, settings.driver
+    )
 
 
 def run_trial(

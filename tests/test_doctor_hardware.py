@@ -100,3 +100,47 @@ def test_doctor_needs_one_of_port_or_hardware() -> None:
     result = CliRunner().invoke(app, ["doctor"])
     assert isinstance(result.exception, ConfigError)  # main() prints it as one line and exits 2
     assert "exactly one of --port URL (a board alone) or --hardware FILE" in str(result.exception)
+
+
+def test_doctor_checks_an_ardupilot_rover_and_leaves_it_disarmed(tmp_path: Path) -> None:
+    from bt_nav.testing.fake_ardupilot import FakeArduPilotRover
+    from bt_nav.testing.fake_ardupilot_model import RoverAutopilot
+
+    rover = RoverAutopilot()
+    shipped = (ROOT / "hardware" / "ardupilot_rover.yaml").read_text()
+    with FakeArduPilotRover(rover) as fake:
+        hardware = tmp_path / "rover.yaml"
+        hardware.write_text(shipped.replace("mavlink: /dev/ttyACM0", f'mavlink: "{fake.url}"'))
+        result = CliRunner().invoke(app, ["doctor", "--hardware", str(hardware)])
+        overrides = [
+            (m.fields["chan3_raw"], m.fields["chan1_raw"]) for m in fake.received("RC_CHANNELS_OVERRIDE")
+        ]
+    assert result.exit_code == 0, result.output
+    assert re.search(
+        r"autopilot on tcp:127\.0\.0\.1:\d+: ARDUPILOTMEGA GROUND_ROVER, firmware ", result.output
+    )
+    assert "mode MANUAL, armed: arming checks passed" in result.output
+    assert re.search(r"rangefinders \(m\): left [\d.]+|inf", result.output)
+    assert re.search(
+        r"override: throttle ch3 1500 µs, steering ch1 1500 µs, read back from RC_CHANNELS", result.output
+    )
+    assert "gps (the autopilot's): " in result.output and "from true north" in result.output
+    assert "overrides released; vehicle disarmed" in result.output
+    assert (
+        overrides and set(overrides[:-1]) == {(1500, 1500)} and overrides[-1] == (0, 0)
+    )  # only ever neutral
+    assert not rover.armed
+
+
+def test_doctor_prints_why_an_autopilot_refused_to_arm(tmp_path: Path) -> None:
+    from bt_nav.testing.fake_ardupilot import FakeArduPilotRover
+    from bt_nav.testing.fake_ardupilot_model import RoverAutopilot
+
+    with FakeArduPilotRover(RoverAutopilot(refuse_arming="Throttle below failsafe")) as fake:
+        hardware = tmp_path / "rover.yaml"
+        hardware.write_text(f'motors: {{mavlink: "{fake.url}"}}\ngps: mavlink\nheading: mavlink\n')
+        result = CliRunner().invoke(app, ["doctor", "--hardware", str(hardware)])
+        overrides = fake.received("RC_CHANNELS_OVERRIDE")
+    assert result.exit_code == 1
+    assert "arming refused:" in result.output and "Throttle below failsafe" in result.output
+    assert [(m.fields["chan3_raw"], m.fields["chan1_raw"]) for m in overrides] in ([], [(0, 0)])

@@ -11,9 +11,10 @@ from typer.testing import CliRunner
 
 from bt_nav.cli.tree import register
 from bt_nav.clock import SimClock
-from bt_nav.drivers.hardware import ioio_config, robot_driver, sensor_roles
+from bt_nav.drivers.hardware import ioio_config, mavlink_config, robot_driver, sensor_roles
 from bt_nav.drivers.hardware_file import (
     BridgeStream,
+    MavlinkMotors,
     NmeaCompass,
     NmeaStream,
     SensorServerCompass,
@@ -104,8 +105,8 @@ camera: {opencv: "http://192.168.1.20:8081/video"}                # optional
 """,
         )
     )
-    assert ioio_config(hardware).url == "socket://127.0.0.1:4545"
-    assert hardware.sonar == "ioio"  # the board's sonars unless the file says otherwise
+    assert ioio_config(hardware.motors).url == "socket://127.0.0.1:4545"
+    assert hardware.sonar_source == "ioio"  # the board's sonars unless the file says otherwise
     assert isinstance(hardware.heading, SensorServerCompass) and hardware.heading.mount == "upright"
     assert hardware.camera is not None and hardware.camera.opencv == "http://192.168.1.20:8081/video"
 
@@ -123,7 +124,7 @@ def test_the_board_settings_beside_the_url_reach_the_board(tmp_path: Path) -> No
     hardware = load_hardware(
         _write(tmp_path, GOOD.replace("{ioio: /dev/rfcomm0}", "{ioio: /dev/rfcomm0, throttle_pin: 7}"))
     )
-    config = ioio_config(hardware)
+    config = ioio_config(hardware.motors)
     assert (config.url, config.throttle_pin, config.steering_pin) == ("/dev/rfcomm0", 7, 4)
 
 
@@ -172,3 +173,63 @@ def test_schema_hardware_describes_every_kind(app: typer.Typer) -> None:
 def test_shipped_hardware_schema_is_up_to_date() -> None:
     shipped = json.loads((ROOT / "docs" / "hardware.schema.json").read_text())
     assert shipped == hardware_json_schema(), "regenerate: bt-nav schema hardware > docs/hardware.schema.json"
+
+
+def test_the_mavlink_keys_work_exactly_as_written(tmp_path: Path) -> None:
+    hardware = load_hardware(
+        _write(
+            tmp_path,
+            """
+motors: {mavlink: "tcp:127.0.0.1:5760"}   # pymavlink connection strings: tcp:, udpin:0.0.0.0:14550
+
+gps: mavlink
+heading: mavlink
+sonar: mavlink
+""",
+        )
+    )
+    assert isinstance(hardware.motors, MavlinkMotors)
+    config = mavlink_config(hardware.motors)
+    assert (config.url, config.steering_channel, config.throttle_channel) == ("tcp:127.0.0.1:5760", 1, 3)
+    assert (hardware.gps, hardware.heading, hardware.sonar_source) == ("mavlink", "mavlink", "mavlink")
+    roles = robot_driver(hardware, SimClock())._sensors  # the autopilot is board, GPS, compass and sonar
+    assert roles.gps is roles.heading is roles.sonar
+    assert (
+        load_hardware(
+            _write(tmp_path, 'motors: {mavlink: "udpin:0.0.0.0:14550"}\ngps: mavlink\nheading: mavlink\n')
+        ).sonar_source
+        == "mavlink"
+    )
+
+
+AUTOPILOT = 'motors: {mavlink: "tcp:x:5760"}\n'
+AUTOPILOT_SENSORS = "gps: mavlink\nheading: mavlink\n"
+
+
+@pytest.mark.parametrize(
+    ("text", "expected"),
+    [
+        (BOARD + "gps: mavlink\n" + COMPASS,
+         "2:6: 'gps': `gps: mavlink` needs `motors: {mavlink: ...}`, actually: ioio"),
+        (AUTOPILOT + AUTOPILOT_SENSORS + "sonar: ioio\n",
+         "4:8: 'sonar': `sonar: ioio` needs `motors: {ioio: ...}`, actually: mavlink"),
+        ('motors: {mavlink: "http://x"}\n' + AUTOPILOT_SENSORS, "1:19: 'motors.mavlink': Expected tcp:"),
+        ('motors: {mavlink: "tcp:x:5760", steering_channel: 3}\n' + AUTOPILOT_SENSORS,
+         "1:9: 'motors': Expected different steering and throttle channels, both are 3"),
+        ("motors: {ardupilot: /dev/ttyACM0}\n" + AUTOPILOT_SENSORS,
+         "1:9: 'motors': Expected a mapping that names a kind of source (ioio, mavlink)"),
+        ("motors: {mavlnk: /dev/ttyACM0}\n" + AUTOPILOT_SENSORS,
+         "1:9: 'motors': unknown source kind 'mavlnk' (did you mean 'mavlink'?)"),
+        (BOARD + "gps: phone\n" + COMPASS,
+         "2:6: 'gps': Expected a mapping that names a kind of source or 'mavlink'"),
+    ],
+)  # fmt: skip
+def test_an_autopilot_entry_with_a_problem_is_one_located_line(
+    app: typer.Typer, tmp_path: Path, text: str, expected: str
+) -> None:
+    path = _write(tmp_path, text)
+    result = CliRunner().invoke(app, ["validate", str(path)])
+    assert result.exit_code == 2
+    assert len(result.stderr.splitlines()) == 1 and result.stderr.startswith(f"{path}:{expected}"), (
+        result.stderr
+    )

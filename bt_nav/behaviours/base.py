@@ -150,16 +150,20 @@ class NavBehaviour(LazyFeedback, py_trees.behaviour.Behaviour):
         """Declare that this behaviour appends events to the blackboard's event log (`emit`)."""
         self.writes(EVENTS)
 
-    def command(self, throttle_us: int, steering_us: int) -> None:
+    def command(self, throttle_us: int, steering_us: int, goal: tuple[float, float] | None = None) -> None:
         """Write a motor command in this behaviour's name (declare write access to the motor key).
 
         It holds for this tick only: the control loop starts every tick from neutral, so a behaviour
         that wants motion writes it on every tick it runs. Reuses the last command object while the
-        pulses stay the same, as they do on most ticks.
+        pulses and the goal (`MotorCommand.goal`) stay the same, as they do on most ticks.
         """
         last = self._last_command
-        if last is None or (last.throttle_us, last.steering_us) != (throttle_us, steering_us):
-            self._last_command = last = MotorCommand(throttle_us, steering_us, self.name)
+        if last is None or (last.throttle_us, last.steering_us, last.goal) != (
+            throttle_us,
+            steering_us,
+            goal,
+        ):
+            self._last_command = last = MotorCommand(throttle_us, steering_us, self.name, goal)
         self.board.set(MOTOR, last)
 
     def release_motors(self) -> None:

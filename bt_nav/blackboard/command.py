@@ -48,11 +48,15 @@ class MotorCommand:
         throttle_us: Throttle pulse; 1500 is stop, higher drives forward.
         steering_us: Steering pulse; 1500 is straight, lower turns left, higher right.
         source: Name of the behaviour that issued the command (for logs).
+        goal: (latitude, longitude) the command steers toward, when a behaviour drives to a waypoint: a
+            robot whose autopilot navigates by itself (ArduPilot in GUIDED) drives there instead of
+            taking the pulses. None for every other command (stops, turns away, road following).
     """
 
     throttle_us: int
     steering_us: int
     source: str = ""
+    goal: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "throttle_us", clamp_pulse(self.throttle_us))

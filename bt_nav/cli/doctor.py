@@ -1,7 +1,8 @@
 """`bt-nav doctor`: check a robot's board and sensor sources end to end, leaving the motors neutral.
 
-`--port URL` checks an IOIO board alone; `--hardware FILE` checks the board a hardware file names and
-then each sensor source it names, printing the first reading of each (or that none came in time).
+`--port URL` checks an IOIO board alone; `--hardware FILE` checks the board a hardware file names (an
+IOIO board, or an ArduPilot autopilot: `bt_nav.cli.doctor_autopilot`) and then each sensor source it
+names, printing the first reading of each (or that none came in time).
 """
 
 from __future__ import annotations
@@ -16,18 +17,18 @@ import typer
 from bt_nav.errors import DriverError
 
 if TYPE_CHECKING:
-    from pydantic import BaseModel
-
+    from bt_nav.clock import Clock
     from bt_nav.drivers.hardware_file import HardwareFile
     from bt_nav.drivers.ioio import IoioBoard
     from bt_nav.drivers.robot import SensorRoles
+    from bt_nav.drivers.sources import SensorSource
 
 _POLL_S = 0.05
 T = TypeVar("T")
 
 
-def _first_reading(read: Callable[[], T | None], timeout_s: float) -> T | None:
-    """Poll `read` until it gives a reading or `timeout_s` wall seconds pass."""
+def first_reading(read: Callable[[], T | None], timeout_s: float) -> T | None:
+    """Poll `read` until it gives a reading or `timeout_s` wall seconds pass (None then)."""
     waiter = threading.Event()
     for _ in range(max(1, round(timeout_s / _POLL_S))):
         reading = read()
@@ -64,7 +65,7 @@ def _check_board(board: IoioBoard, sonar: bool) -> None:
             f"firmware {ids.firmware} (interface IOIO0005 supported)"
         )
         if sonar:
-            reading = _first_reading(board.sonar_inches, timeout_s=1.0)
+            reading = first_reading(board.sonar_inches, timeout_s=1.0)
             if reading is None:
                 typer.echo("sonars: no analog report within 1 s")
             else:
@@ -88,21 +89,46 @@ def _check_board(board: IoioBoard, sonar: bool) -> None:
 
 
 def doctor_hardware(path: Path, timeout_s: float = 5.0) -> None:
-    """Check the board of a hardware file, then print each sensor source's first reading.
+    """Check the board of a hardware file (an IOIO board, or an autopilot), then each sensor source.
 
     Raises:
         typer.Exit: With code 1 when the board or a source gives nothing within `timeout_s`.
     """
     from bt_nav.clock import WallClock
-    from bt_nav.drivers.hardware import address, ioio_config, sensor_roles
-    from bt_nav.drivers.hardware_file import load_hardware
+    from bt_nav.drivers.hardware import ioio_config, mavlink_config
+    from bt_nav.drivers.hardware_file import MavlinkMotors, load_hardware
     from bt_nav.drivers.ioio import IoioBoard
 
     hardware = load_hardware(path)
-    config = ioio_config(hardware).model_copy(update={"handshake_timeout_s": timeout_s})
-    _check_board(IoioBoard(config), sonar=hardware.sonar == "ioio")
-    roles = sensor_roles(hardware, WallClock())
-    names = {role: "{} {}".format(*address(entry)) for role, entry in _entries(hardware).items()}
+    clock = WallClock()
+    motors = hardware.motors
+    if isinstance(motors, MavlinkMotors):
+        from bt_nav.cli.doctor_autopilot import checked_autopilot
+        from bt_nav.drivers.mavlink_vehicle import MavlinkVehicle
+
+        autopilot = mavlink_config(motors).model_copy(update={"connect_timeout_s": timeout_s})
+        with checked_autopilot(MavlinkVehicle(autopilot, clock=clock), timeout_s) as vehicle:
+            _check_sources(hardware, clock, timeout_s, vehicle)
+        return
+    config = ioio_config(motors).model_copy(update={"handshake_timeout_s": timeout_s})
+    _check_board(IoioBoard(config), sonar=hardware.sonar_source == "ioio")
+    _check_sources(hardware, clock, timeout_s)
+
+
+def _check_sources(
+    hardware: HardwareFile, clock: Clock, timeout_s: float, autopilot: SensorSource | None = None
+) -> None:
+    """Start each sensor source, print its first reading, close it; exit 1 if one gave nothing."""
+    from bt_nav.drivers.hardware import address, sensor_roles
+    from bt_nav.drivers.hardware_file import Entry
+
+    roles = sensor_roles(hardware, clock, autopilot)
+    entries = {"gps": hardware.gps, "heading": hardware.heading, "camera": hardware.camera}
+    names = {
+        role: "{} {}".format(*address(entry)) if isinstance(entry, Entry) else "the autopilot's"
+        for role, entry in entries.items()
+        if entry is not None
+    }
     try:
         for source in roles.sources:
             source.start()
@@ -118,27 +144,22 @@ def doctor_hardware(path: Path, timeout_s: float = 5.0) -> None:
         raise typer.Exit(code=1)
 
 
-def _entries(hardware: HardwareFile) -> dict[str, BaseModel]:
-    entries = {"gps": hardware.gps, "heading": hardware.heading, "camera": hardware.camera}
-    return {role: entry for role, entry in entries.items() if entry is not None}
-
-
 def _report(role: str, name: str, roles: SensorRoles, timeout_s: float) -> bool:
     """Print the first reading of one role (True) or that none came within `timeout_s` (False)."""
     from bt_nav import geo
 
     if role == "gps" and roles.gps is not None:
-        fix = _first_reading(roles.gps.latest_gps, timeout_s)
+        fix = first_reading(roles.gps.latest_gps, timeout_s)
         text = None if fix is None else f"{fix.lat_deg:.6f}, {fix.lon_deg:.6f} ±{fix.accuracy_m:.1f} m"
     elif role == "heading" and roles.heading is not None:
-        reading = _first_reading(roles.heading.latest_heading, timeout_s)
+        reading = first_reading(roles.heading.latest_heading, timeout_s)
         text = (
             None
             if reading is None
             else f"{geo.wrap_360(reading.heading_deg):.1f}° from {reading.north} north"
         )
     elif roles.camera is not None:
-        frame = _first_reading(roles.camera.latest_camera, timeout_s)
+        frame = first_reading(roles.camera.latest_camera, timeout_s)
         text = None if frame is None else "{1}x{0} frame".format(*frame.image_rgb.shape)
     else:
         text = None

@@ -13,6 +13,8 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 
+from bt_nav.cli.sim_options import DurationOption, RateOption, RouteOption, SeedOption, WorldOption
+
 if TYPE_CHECKING:
     from bt_nav.clock import Clock
     from bt_nav.drivers.ioio import IoioConfig
@@ -130,15 +132,11 @@ def phone_sim(
     ],
     token: Annotated[str, typer.Option(help="The bridge's shared secret (run --phone-token).")],
     host: Annotated[str, typer.Option(help="The bridge's address.")] = "127.0.0.1",
-    world: Annotated[str, typer.Option(help="World name or folder the robot drives in.")] = "encinitas",
-    route: Annotated[
-        str | None, typer.Option(help="Route whose start the robot takes (world default).")
-    ] = None,
-    seed: Annotated[int, typer.Option(help="Seed of the sensor noise.")] = 0,
-    rate_hz: Annotated[float, typer.Option(min=1.0, max=100.0, help="Simulation steps per second.")] = 20.0,
-    duration_s: Annotated[
-        float | None, typer.Option(min=0.0, help="Stop after this many seconds (default: at Ctrl-C).")
-    ] = None,
+    world: WorldOption = "encinitas",
+    route: RouteOption = None,
+    seed: SeedOption = 0,
+    rate_hz: RateOption = 20.0,
+    duration_s: DurationOption = None,
 ) -> None:
     """Play the phone from the simulator: a sim robot's GPS and compass, driven by a simulated IOIO board."""
     from bt_nav.clock import WallClock

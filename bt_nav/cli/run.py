@@ -23,7 +23,8 @@ def run(
         typer.Option(help="Simulated speed: 1x, 10x, any Nx, or max (as fast as it goes; default)."),
     ] = None,
     driver: Annotated[
-        str | None, typer.Option(help="sim (default) or ioio (with --port and --phone/--gps).")
+        str | None,
+        typer.Option(help="sim (default), ioio (with --port and --phone/--gps) or mavlink (with --port)."),
     ] = None,
     hardware: Annotated[
         Path | None,
@@ -35,7 +36,10 @@ def run(
     out: Annotated[Path | None, typer.Option(help="Run folder (default: a new one under runs/).")] = None,
     rate_hz: Annotated[float | None, typer.Option(help="Control rate in Hz.")] = None,
     time_limit_s: Annotated[float | None, typer.Option(help="Mission time limit in clock seconds.")] = None,
-    port: Annotated[str | None, typer.Option(help="IOIO serial URL (driver ioio).")] = None,
+    port: Annotated[
+        str | None,
+        typer.Option(help="IOIO serial URL (driver ioio) or autopilot connection (driver mavlink)."),
+    ] = None,
     phone: Annotated[
         str | None, typer.Option(help="Phone bridge HOST:PORT to listen on (driver ioio).")
     ] = None,

@@ -8,13 +8,17 @@ from __future__ import annotations
 
 import dataclasses
 
-from pydantic import BaseModel
-
 from bt_nav.clock import Clock
 from bt_nav.drivers.hardware_file import (
+    AUTOPILOT,
     BridgeStream,
+    Entry,
+    GpsdCompass,
     GpsdStream,
     HardwareFile,
+    IoioMotors,
+    MavlinkMotors,
+    NmeaCompass,
     NmeaStream,
     OpenCvCamera,
     SensorServerCompass,
@@ -22,53 +26,87 @@ from bt_nav.drivers.hardware_file import (
 )
 from bt_nav.drivers.ioio import IoioBoard
 from bt_nav.drivers.ioio_config import IoioConfig
+from bt_nav.drivers.mavlink_config import MavlinkConfig
+from bt_nav.drivers.mavlink_vehicle import MavlinkVehicle
 from bt_nav.drivers.robot import IoioSonars, RobotDriver, SensorRoles
 from bt_nav.drivers.sources import SensorSource
 
 Address = tuple[str, str]
 """A source as (kind, address): entries with the same one share a client."""
+_Compass = SensorServerCompass | NmeaCompass | GpsdCompass
+"""The heading entries that take an `offset_deg`."""
 
 
 def robot_driver(hardware: HardwareFile, clock: Clock) -> RobotDriver:
     """The robot of a hardware file, on the control loop's clock (nothing is opened until `setup()`)."""
     heading = hardware.heading
-    offset_deg = 0.0 if isinstance(heading, BridgeStream) else heading.offset_deg
-    board = IoioBoard(ioio_config(hardware), clock=clock)
-    roles = sensor_roles(hardware, clock)
-    if hardware.sonar == "ioio":
+    offset_deg = heading.offset_deg if isinstance(heading, _Compass) else 0.0
+    board = motor_board(hardware, clock)
+    roles = sensor_roles(hardware, clock, board if isinstance(board, MavlinkVehicle) else None)
+    sonar = hardware.sonar_source
+    if sonar == "ioio":
+        assert isinstance(board, IoioBoard), "the file's validation pairs ioio sonars with an IOIO board"
         roles = dataclasses.replace(roles, sonar=IoioSonars(board))
-    return RobotDriver(board, roles, clock=clock, heading_offset_deg=offset_deg)
-
-
-def ioio_config(hardware: HardwareFile) -> IoioConfig:
-    """The IOIO board's settings: the motors entry's URL, pins and pulses."""
+    elif sonar == AUTOPILOT:
+        assert isinstance(board, MavlinkVehicle), "the file's validation pairs mavlink with an autopilot"
+        roles = dataclasses.replace(roles, sonar=board)
     motors = hardware.motors
+    navigator: MavlinkVehicle | None = None
+    if (
+        isinstance(board, MavlinkVehicle)
+        and isinstance(motors, MavlinkMotors)
+        and motors.navigation == "autopilot"
+    ):
+        navigator = board
+    return RobotDriver(board, roles, clock=clock, heading_offset_deg=offset_deg, navigator=navigator)
+
+
+def motor_board(hardware: HardwareFile, clock: Clock) -> IoioBoard | MavlinkVehicle:
+    """The motor board the file names, not yet opened."""
+    motors = hardware.motors
+    if isinstance(motors, MavlinkMotors):
+        return MavlinkVehicle(mavlink_config(motors), clock=clock)
+    return IoioBoard(ioio_config(motors), clock=clock)
+
+
+def ioio_config(motors: IoioMotors) -> IoioConfig:
+    """The IOIO board's settings: the motors entry's URL, pins and pulses."""
     return IoioConfig(url=motors.ioio, **motors.model_dump(exclude={"ioio"}))
 
 
-def address(entry: BaseModel) -> Address:
-    """The kind of source an entry names (its first field) and that field's address."""
-    kind = next(iter(type(entry).model_fields))
-    return kind, str(getattr(entry, kind))
+def mavlink_config(motors: MavlinkMotors) -> MavlinkConfig:
+    """The autopilot's settings: the motors entry's connection string, channels and options."""
+    return MavlinkConfig(url=motors.mavlink, **motors.model_dump(exclude={"mavlink", "navigation"}))
 
 
-def sensor_roles(hardware: HardwareFile, clock: Clock) -> SensorRoles:
-    """One source per distinct address, each given the roles the file names it for."""
+def address(entry: Entry) -> Address:
+    """The kind of source an entry names and its address."""
+    return entry.KIND, str(getattr(entry, entry.KIND))
+
+
+def sensor_roles(hardware: HardwareFile, clock: Clock, autopilot: SensorSource | None = None) -> SensorRoles:
+    """One source per distinct address, each given the roles the file names it for.
+
+    Entries that say `mavlink` are the `autopilot` itself (a `MavlinkVehicle`, which is also the board).
+    """
     entries = {"gps": hardware.gps, "heading": hardware.heading, "camera": hardware.camera}
-    groups: dict[Address, dict[str, BaseModel]] = {}
+    groups: dict[Address, dict[str, Entry]] = {}
     for role, entry in entries.items():
-        if entry is not None:
+        if isinstance(entry, Entry):
             groups.setdefault(address(entry), {})[role] = entry
     made = {where: _source(roles, clock) for where, roles in groups.items()}
 
     def source(role: str) -> SensorSource | None:
         entry = entries[role]
-        return None if entry is None else made[address(entry)]
+        if entry == AUTOPILOT:
+            assert autopilot is not None, "the file's validation pairs mavlink sensors with an autopilot"
+            return autopilot
+        return made[address(entry)] if isinstance(entry, Entry) else None
 
     return SensorRoles(gps=source("gps"), heading=source("heading"), camera=source("camera"))
 
 
-def _source(roles: dict[str, BaseModel], clock: Clock) -> SensorSource:
+def _source(roles: dict[str, Entry], clock: Clock) -> SensorSource:
     """The client for one source, serving `roles` (role name -> that role's entry)."""
     from bt_nav.drivers.nmea import NmeaGpsReader
 

@@ -8,10 +8,12 @@ heading: {sensorserver: "ws://192.168.1.20:8080", mount: upright}
 camera: {opencv: "http://192.168.1.20:8081/video"}   # optional
 ```
 
-Each sensor entry is a mapping whose first key names the kind of source and holds its address
-(`sensorserver`, `nmea`, `gpsd`, `bridge`, `opencv`); the other keys are that kind's options. The file
-is read by the located reader mission files use, so every problem is one ``file:line:col: message``
-with a did-you-mean for a misspelt key or kind. The `--driver ioio --port --phone --gps` flags are
+The motors entry names its board (`ioio`, or `mavlink` for an ArduPilot autopilot, whose own GPS,
+compass and rangefinders are then `gps: mavlink`, `heading: mavlink`, `sonar: mavlink`). Each sensor
+entry is a mapping whose first key names the kind of source and holds its address (`sensorserver`,
+`nmea`, `gpsd`, `bridge`, `opencv`); the other keys are that kind's options. The file is read by the
+located reader mission files use, so every problem is one ``file:line:col: message`` with a
+did-you-mean for a misspelt key or kind. The `--driver ioio|mavlink --port --phone --gps` flags are
 shorthands that build the same model (`shorthand_hardware`).
 """
 
@@ -20,7 +22,7 @@ from __future__ import annotations
 import urllib.parse
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, ClassVar, Literal
 
 from pydantic import (
     BaseModel,
@@ -34,6 +36,7 @@ from pydantic import (
 )
 
 from bt_nav.drivers.ioio_config import IoioWiring
+from bt_nav.drivers.mavlink_config import MavlinkOptions, parse_url
 from bt_nav.drivers.phone.protocol import MAX_TOKEN_BYTES, MIN_TOKEN_BYTES, BridgeToken
 from bt_nav.errors import ConfigError, FileLoadError, HardwareLoadError, LocatedProblem, did_you_mean
 from bt_nav.missions.located_validation import validate_located
@@ -46,20 +49,46 @@ DEFAULT_STALE_AFTER_S = 2.0
 """A fix (or frame) older than this is stale, seconds; the tree stops at its own `max_fix_age_s`."""
 
 
-class _Entry(BaseModel):
+class Entry(BaseModel):
+    """A sensor entry of a hardware file: its kind's key holds the address, the other keys are options."""
+
     model_config = ConfigDict(extra="forbid", frozen=True)
+
+    KIND: ClassVar[str]
+    """The key that names this kind of entry and holds its address."""
 
 
 class IoioMotors(IoioWiring):
     """An IOIO-OTG board driving the RC throttle and steering (and reading the sonars)."""
 
+    KIND: ClassVar[str] = "ioio"
     ioio: str = Field(
         min_length=1, description="pyserial URL: /dev/rfcomm0, /dev/ttyACM0, socket://, loop://"
     )
 
 
-class SensorServerStream(_Entry):
+class MavlinkMotors(MavlinkOptions):
+    """An ArduPilot autopilot (Rover) taking bt_nav's pulses as RC overrides; its sensors can be used too."""
+
+    KIND: ClassVar[str] = "mavlink"
+    mavlink: str = Field(description="tcp:HOST:PORT, udpin:0.0.0.0:14550, udpout:HOST:PORT or /dev/ttyACM0.")
+    navigation: Literal["tree", "autopilot"] = Field(
+        "tree",
+        description="tree: bt_nav steers (RC overrides in MANUAL); autopilot: GoToWaypoint hands each target "
+        "to the autopilot's own navigation (GUIDED), the rest of the tree unchanged.",
+    )
+
+    @field_validator("mavlink")
+    @classmethod
+    def _connection(cls, url: str) -> str:
+        parse_url(url)
+        return url
+
+
+class SensorServerStream(Entry):
     """SensorServer (an Android app on F-Droid): the phone's GPS over WebSocket."""
+
+    KIND: ClassVar[str] = "sensorserver"
 
     sensorserver: str = Field(description="The app's WebSocket address, ws://PHONE:8080.")
     stale_after_s: float = Field(DEFAULT_STALE_AFTER_S, gt=0, le=60, description="Fix age that is stale, s.")
@@ -84,8 +113,10 @@ class SensorServerCompass(SensorServerStream):
     offset_deg: float = Field(0.0, ge=-180, le=180, description="Robot heading minus the phone's, degrees.")
 
 
-class NmeaStream(_Entry):
+class NmeaStream(Entry):
     """An NMEA 0183 receiver: fixes from GGA/RMC, a true heading from HDT/THS (dual-antenna GNSS)."""
+
+    KIND: ClassVar[str] = "nmea"
 
     nmea: str = Field(min_length=1, description="pyserial URL: /dev/ttyUSB0, socket://HOST:PORT.")
     baudrate: int = Field(4800, gt=0, le=4_000_000, description="Serial speed (ignored by sockets).")
@@ -100,8 +131,10 @@ class NmeaCompass(NmeaStream):
     offset_deg: float = Field(0.0, ge=-180, le=180, description="Robot heading minus the antennas', degrees.")
 
 
-class GpsdStream(_Entry):
+class GpsdStream(Entry):
     """gpsd: fixes from the NMEA it relays, a true heading from its ATT reports."""
+
+    KIND: ClassVar[str] = "gpsd"
 
     gpsd: str = Field(
         "socket://127.0.0.1:2947", min_length=1, description="gpsd's address as a pyserial URL."
@@ -117,8 +150,10 @@ class GpsdCompass(GpsdStream):
     offset_deg: float = Field(0.0, ge=-180, le=180, description="Robot heading minus the sensor's, degrees.")
 
 
-class BridgeStream(_Entry):
+class BridgeStream(Entry):
     """bt_nav's own phone bridge (docs/phone_protocol.md), served for an app that speaks it."""
+
+    KIND: ClassVar[str] = "bridge"
 
     bridge: str = Field(description="HOST:PORT to listen on, e.g. 0.0.0.0:5760.")
     token: BridgeToken = Field(
@@ -134,8 +169,10 @@ class BridgeStream(_Entry):
         return address
 
 
-class OpenCvCamera(_Entry):
+class OpenCvCamera(Entry):
     """Any camera OpenCV opens: a device index, an MJPEG or RTSP URL, a video file."""
+
+    KIND: ClassVar[str] = "opencv"
 
     opencv: str | int = Field(description="0 (first webcam), http://PHONE:8080/video, rtsp://..., a file.")
     stale_after_s: float = Field(
@@ -150,23 +187,32 @@ class OpenCvCamera(_Entry):
         return source
 
 
-def _by_first_key(*models: type[BaseModel]) -> Any:
-    """A discriminator picking the model whose address key (its first field) the entry has."""
-    kinds = {next(iter(model.model_fields)): model.__name__ for model in models}
+def _by_kind(*models: type[Entry | IoioMotors | MavlinkMotors], autopilot: bool = False) -> Any:
+    """A discriminator picking the model whose kind key the entry has (`autopilot`: or the word mavlink)."""
+    kinds = {model.KIND: model.__name__ for model in models}
 
     def tag(value: object) -> str | None:
+        if autopilot and value == AUTOPILOT:
+            return AUTOPILOT
         if isinstance(value, Mapping):
             return next((kinds[key] for key in value if key in kinds), None)
         return None
 
-    listing = ", ".join(f"{{{kind}: ...}}" for kind in kinds)
+    listing = ", ".join(f"{{{kind}: ...}}" for kind in kinds) + (f" or {AUTOPILOT}" if autopilot else "")
     return Discriminator(
         tag, custom_error_type="source_kind", custom_error_message=f"Expected one of {listing}"
     )
 
 
-def _kind_problem(value: object, kinds: tuple[str, ...]) -> str | None:
-    """Why a sensor entry names no kind of source, with the closest kind to what it says."""
+def _kind_problem(value: object, kinds: tuple[str, ...], autopilot: bool) -> str | None:
+    """Why an entry names no kind of source, with the closest kind to what it says.
+
+    `autopilot`: the entry may also be the word `mavlink` (the autopilot's own sensor).
+    """
+    if isinstance(value, str) and autopilot:
+        if value == AUTOPILOT:
+            return None
+        return f"Expected a mapping that names a kind of source or '{AUTOPILOT}', actually: {value!r}"
     if not isinstance(value, Mapping) or any(key in kinds for key in value):
         return None
     listing = ", ".join(kinds)
@@ -177,52 +223,85 @@ def _kind_problem(value: object, kinds: tuple[str, ...]) -> str | None:
     return f"Expected a mapping that names a kind of source ({listing}), actually: {list(value)}"
 
 
+AUTOPILOT = "mavlink"
+"""The word a `gps` or `heading` entry (and `sonar`) says to use the autopilot's own sensor."""
+Autopilot = Literal["mavlink"]
+
+Motors = Annotated[
+    Annotated[IoioMotors, Tag("IoioMotors")] | Annotated[MavlinkMotors, Tag("MavlinkMotors")],
+    _by_kind(IoioMotors, MavlinkMotors),
+]
 GpsSource = Annotated[
     Annotated[SensorServerStream, Tag("SensorServerStream")]
     | Annotated[NmeaStream, Tag("NmeaStream")]
     | Annotated[GpsdStream, Tag("GpsdStream")]
-    | Annotated[BridgeStream, Tag("BridgeStream")],
-    _by_first_key(SensorServerStream, NmeaStream, GpsdStream, BridgeStream),
+    | Annotated[BridgeStream, Tag("BridgeStream")]
+    | Annotated[Autopilot, Tag(AUTOPILOT)],
+    _by_kind(SensorServerStream, NmeaStream, GpsdStream, BridgeStream, autopilot=True),
 ]
 HeadingSource = Annotated[
     Annotated[SensorServerCompass, Tag("SensorServerCompass")]
     | Annotated[NmeaCompass, Tag("NmeaCompass")]
     | Annotated[GpsdCompass, Tag("GpsdCompass")]
-    | Annotated[BridgeStream, Tag("BridgeStream")],
-    _by_first_key(SensorServerCompass, NmeaCompass, GpsdCompass, BridgeStream),
+    | Annotated[BridgeStream, Tag("BridgeStream")]
+    | Annotated[Autopilot, Tag(AUTOPILOT)],
+    _by_kind(SensorServerCompass, NmeaCompass, GpsdCompass, BridgeStream, autopilot=True),
 ]
 CameraSource = Annotated[
     Annotated[OpenCvCamera, Tag("OpenCvCamera")] | Annotated[BridgeStream, Tag("BridgeStream")],
-    _by_first_key(OpenCvCamera, BridgeStream),
+    _by_kind(OpenCvCamera, BridgeStream),
 ]
 
 SOURCE_KINDS = {
+    "motors": ("ioio", "mavlink"),
     "gps": ("sensorserver", "nmea", "gpsd", "bridge"),
     "heading": ("sensorserver", "nmea", "gpsd", "bridge"),
     "camera": ("opencv", "bridge"),
 }
-"""The kinds of source each sensor entry may name (the first key of the entry's mapping)."""
+"""The kinds each entry may name: the first key of its mapping."""
+AUTOPILOT_SENSORS = frozenset({"gps", "heading"})
+"""The entries that may also be the word `mavlink`: the autopilot's own sensor."""
 
 
-class HardwareFile(_Entry):
+class HardwareFile(Entry):
     """A robot: its motor board, sonars, and the source of each sensor reading."""
 
     description: str = Field("", description="What robot this is, for people.")
-    motors: IoioMotors = Field(description="The motor board: {ioio: URL, ...its pins and pulses}.")
-    sonar: Literal["ioio", "none"] = Field(
-        "ioio", description="The three sonars: on the IOIO board, or none."
+    motors: Motors = Field(
+        description="The motor board: {ioio: URL, ...its pins and pulses} or {mavlink: URL, ...options}."
+    )
+    sonar: Literal["ioio", "mavlink", "none"] | None = Field(
+        None,
+        description="The three sonars: the IOIO board's, the autopilot's rangefinders, or none "
+        "(default: the motor board's own).",
     )
     gps: GpsSource = Field(description="Where fixes come from.")
     heading: HeadingSource = Field(description="Where the compass heading comes from.")
     camera: CameraSource | None = Field(None, description="Where camera frames come from (road following).")
 
-    @field_validator("gps", "heading", "camera", mode="before")
+    @field_validator("motors", "gps", "heading", "camera", mode="before")
     @classmethod
     def _named_kind(cls, value: object, info: ValidationInfo) -> object:
         assert info.field_name is not None
-        problem = _kind_problem(value, SOURCE_KINDS[info.field_name])
+        field = info.field_name
+        problem = _kind_problem(value, SOURCE_KINDS[field], field in AUTOPILOT_SENSORS)
         if problem is not None:
             raise ValueError(problem)
+        return value
+
+    @property
+    def sonar_source(self) -> str:
+        """Where the sonar readings come from: `ioio`, `mavlink` or `none` (default: the motor board)."""
+        return self.sonar if self.sonar is not None else self.motors.KIND
+
+    @field_validator("sonar", "gps", "heading")
+    @classmethod
+    def _on_the_motor_board(cls, value: object, info: ValidationInfo) -> object:
+        motors = info.data.get("motors")  # absent when the motors entry itself has a problem
+        if value in ("ioio", AUTOPILOT) and motors is not None and value != motors.KIND:
+            raise ValueError(
+                f"`{info.field_name}: {value}` needs `motors: {{{value}: ...}}`, actually: {motors.KIND}"
+            )
         return value
 
     @model_validator(mode="after")
@@ -274,18 +353,23 @@ def is_hardware_file(path: Path) -> bool:
     )
 
 
-def shorthand_hardware(port: str, phone: str | None, token: str | None, gps: str | None) -> HardwareFile:
-    """The hardware file that `--driver ioio --port P [--phone H:P --phone-token T] [--gps URL]` stand for.
+def shorthand_hardware(
+    port: str, phone: str | None, token: str | None, gps: str | None, board: str = "ioio"
+) -> HardwareFile:
+    """The hardware file that `--driver ioio|mavlink --port P [--phone H:P --phone-token T] [--gps URL]` mean.
 
-    The phone bridge gives the heading and camera; an NMEA receiver (`--gps`) gives the fixes when it is
-    named, and the heading too (HDT/THS) when there is no phone.
+    An autopilot (`board` mavlink) gives its own fixes, heading and rangefinders unless the flags name
+    other sources. The phone bridge gives the heading and camera; an NMEA receiver (`--gps`) gives the
+    fixes when it is named, and the heading too (HDT/THS) when there is no phone.
 
     Raises:
         ConfigError: A flag is missing or malformed, named as the flag.
     """
-    if phone is None and gps is None:
+    data: dict[str, object] = {"motors": {board: port}}
+    if board == AUTOPILOT:
+        data |= {"gps": AUTOPILOT, "heading": AUTOPILOT}
+    elif phone is None and gps is None:
         raise ConfigError("driver 'ioio' needs a GPS/compass source: --phone HOST:PORT and/or --gps URL")
-    data: dict[str, object] = {"motors": {"ioio": port}}
     if phone is not None:
         host, _, number = phone.rpartition(":")
         if not number.isdigit() or token is None:

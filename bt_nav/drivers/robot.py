@@ -20,7 +20,7 @@ from bt_nav.blackboard.command import MotorCommand
 from bt_nav.blackboard.sensors import GpsFix, Heading, SensorSnapshot, SonarRanges
 from bt_nav.clock import Clock, WallClock
 from bt_nav.drivers.ioio import IoioBoard
-from bt_nav.drivers.sources import MotorBoard, SensorSource, SonarSource
+from bt_nav.drivers.sources import MotorBoard, Navigator, SensorSource, SonarSource
 from bt_nav.errors import DriverError
 
 log = logging.getLogger(__name__)
@@ -81,6 +81,8 @@ class RobotDriver:
         clock: The control loop's clock, for snapshot times (default `WallClock`).
         survey_date: Date for the magnetic declination (default: today, local date).
         heading_offset_deg: The robot's heading minus the heading sensor's (a sensor mounted askew).
+        navigator: An autopilot that navigates by itself: a command with a goal (`MotorCommand.goal`)
+            is handed to it instead of its pulses; any other command goes back to pulses.
     """
 
     def __init__(
@@ -90,8 +92,11 @@ class RobotDriver:
         clock: Clock | None = None,
         survey_date: dt.date | None = None,
         heading_offset_deg: float = 0.0,
+        navigator: Navigator | None = None,
     ) -> None:
         self._board = board
+        self._navigator = navigator
+        self._guiding = False
         if sensors is None:
             assert isinstance(board, IoioBoard), "only an IOIO board implies its sensors"
             sensors = SensorRoles(sonar=IoioSonars(board))
@@ -129,13 +134,21 @@ class RobotDriver:
         )
 
     def command(self, command: MotorCommand) -> None:
-        """Send the command's throttle and steering pulses to the board.
+        """Send the command's throttle and steering pulses to the board (or its goal to the navigator).
 
         Raises:
             LinkDown: While the board's link is down or being set up again (its outputs are stopped);
                 the control loop pauses the mission.
             DriverError: If the board was closed.
         """
+        navigator = self._navigator
+        if navigator is not None and command.goal is not None:
+            navigator.guide_to(*command.goal)
+            self._guiding = True
+            return
+        if navigator is not None and self._guiding:
+            navigator.manual()
+            self._guiding = False
         self._board.set_pulses(command.throttle_us, command.steering_us)
 
     def stop(self) -> None:

@@ -65,6 +65,18 @@ class SonarSource(Protocol):
         ...
 
 
+class Navigator(Protocol):
+    """An autopilot that drives to a position by itself (ArduPilot's GUIDED mode)."""
+
+    def guide_to(self, lat_deg: float, lon_deg: float) -> None:
+        """Drive to this position with the autopilot's own navigation (sent again on every step)."""
+        ...
+
+    def manual(self) -> None:
+        """Back to taking pulses (MANUAL), neutral."""
+        ...
+
+
 class MotorBoard(Protocol):
     """What drives the robot's throttle and steering: an IOIO board, an autopilot."""
 
