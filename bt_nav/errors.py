@@ -85,6 +85,10 @@ class HardwareLoadError(FileLoadError):
     """A hardware file (a robot's motors and sensor sources) is malformed or invalid."""
 
 
+class MapLoadError(FileLoadError):
+    """A map file that `bt-nav world` reads (OpenStreetMap XML or PBF, GPX) is malformed or unreadable."""
+
+
 class DriverError(BtNavError):
     """A driver (serial link, sensor bridge, simulator) failed; the message names the port or device."""
 

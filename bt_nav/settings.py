@@ -22,8 +22,9 @@ from bt_nav.errors import ConfigError, did_you_mean
 log = logging.getLogger(__name__)
 
 ENV_PREFIX = "BT_NAV_"
-OTHER_VARIABLES = frozenset({"BT_NAV_TEST_PORT"})
-"""`BT_NAV_*` variables that are not run settings: the test suite's real-board port."""
+OTHER_VARIABLES = frozenset({"BT_NAV_TEST_PORT", "BT_NAV_WORLDS"})
+"""`BT_NAV_*` variables that are not run settings: the test suite's real-board port, and the folders
+searched for worlds by name (`bt_nav.sim.world.WORLDS_VARIABLE`)."""
 MAX_RATE_HZ = 1000.0
 """Fastest control rate, Hz (the robot runs at 10 Hz; an infinite rate never advanced the clock)."""
 MAX_TIME_LIMIT_S = 7 * 86_400.0
@@ -83,6 +84,9 @@ class RunSettings(BaseSettings):
     )
     hardware: Path | None = Field(
         None, description="Hardware file naming the robot's motors and sensor sources (a robot run)."
+    )
+    robot: Path | None = Field(
+        None, description="The simulated robot's data file (robot.yaml's format); the simulator only."
     )
     live: bool = Field(True, description="Show the live tree view on a terminal.")
     out: Path | None = Field(None, description="Run folder (default: a new folder under runs/).")

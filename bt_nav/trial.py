@@ -39,6 +39,7 @@ from bt_nav.view.live import ViewRecorder
 
 if TYPE_CHECKING:
     from bt_nav.drivers.hardware_file import HardwareFile
+    from bt_nav.sim.robot import RobotConfig
 
 
 @dataclass(frozen=True)
@@ -56,6 +57,7 @@ class TrialPlan:
         time_limit_s: Clock seconds before the mission is ended.
         settings: The run settings it came from.
         hardware: The robot it runs on (None: the simulator).
+        robot: The simulated robot's parameters (None: the shipped robot, `default_robot`).
     """
 
     mission: Mission
@@ -68,6 +70,7 @@ class TrialPlan:
     time_limit_s: float
     settings: RunSettings
     hardware: HardwareFile | None = None
+    robot: RobotConfig | None = None
 
     def describe(self) -> dict[str, Any]:
         """The plan as JSON-ready settings for the summary."""
@@ -92,6 +95,7 @@ def plan_trial(mission: Mission, settings: RunSettings) -> TrialPlan:
     from bt_nav.sim.world import load_world
 
     hardware = robot_hardware(settings)  # bad device settings are refused before a run folder is made
+    robot = simulated_robot(settings, hardware)
     world = settings.world or mission.world
     if world is None and (hardware is None or mission.waypoints is None):
         raise ConfigError(f"{mission.source}: no world given; set `world:` in the mission or pass --world")
@@ -130,7 +134,24 @@ def plan_trial(mission: Mission, settings: RunSettings) -> TrialPlan:
         time_limit_s=settings.time_limit_s or mission.time_limit_s,
         settings=settings,
         hardware=hardware,
+        robot=robot,
     )
+
+
+def simulated_robot(settings: RunSettings, hardware: HardwareFile | None) -> RobotConfig | None:
+    """The robot file's parameters when `--robot` names one (None: the shipped robot).
+
+    Raises:
+        ConfigError: `--robot` on a robot run (it sets the simulator's robot), or no such file.
+        WorldLoadError: The robot file has problems (located).
+    """
+    if settings.robot is None:
+        return None
+    if hardware is not None:
+        raise ConfigError("--robot sets the simulated robot; a robot run drives the real one: drop --robot")
+    from bt_nav.sim.robot_file import load_robot_option
+
+    return load_robot_option(settings.robot)  # a RobotFile: the parameters and where they were fitted
 
 
 def make_clock(speedup: float | None) -> Clock:
@@ -144,7 +165,7 @@ def reads_key(root: py_trees.behaviour.Behaviour, key: str) -> bool:
 
 
 def make_sim_driver(plan: TrialPlan, clock: Clock, root: py_trees.behaviour.Behaviour) -> Driver:
-    """The simulator driver for the plan's world, the mission's start (the route's by default) and seed.
+    """The simulator driver for the plan's world, robot and seed, at the mission's start (else the route's).
 
     The camera (the costliest sensor to simulate) renders only when a behaviour of the tree reads it.
     """
@@ -161,7 +182,7 @@ def make_sim_driver(plan: TrialPlan, clock: Clock, root: py_trees.behaviour.Beha
     if problem is not None:  # the loader checked the start against the mission's world, not --world's
         raise ConfigError(f"{plan.mission.source}: `start` with --world {plan.world}: {problem}")
     pose = None if start is None else world.pose_at(start.lat_deg, start.lon_deg, start.heading_deg)
-    simulation = Simulation(world, plan.route_name, seed=plan.seed, start=pose)
+    simulation = Simulation(world, plan.route_name, plan.robot, seed=plan.seed, start=pose)
     if reads_key(root, keys.CAMERA):
         simulation.camera = Camera(world, seed=simulation.camera_seed)
     return SimDriver(simulation, clock)

@@ -61,12 +61,22 @@ def test_fixes_and_headings_of_the_sim_robot_reach_the_bridge(
             clock.advance(0.1)
             phone.step()
         reference.clock.sleep_until(clock.now())
-        assert wait_for(lambda: bridge.latest_gps() is not None and bridge.latest_heading() is not None)
+        expected = reference.read()
+        assert expected.gps is not None and expected.heading is not None
+        last_sent = expected.heading.magnetic_deg
+
+        def latest_arrived() -> bool:  # the bridge has taken the last heading sent, not only an earlier one
+            heading = bridge.latest_heading()
+            return (
+                bridge.latest_gps() is not None
+                and heading is not None
+                and (abs(heading.heading_deg - last_sent) < 1e-4)
+            )
+
+        assert wait_for(latest_arrived)
         fix, heading = bridge.latest_gps(), bridge.latest_heading()  # before the session ends and drops them
     finally:
         phone.close()
-    expected = reference.read()
-    assert expected.gps is not None and expected.heading is not None
     assert fix is not None and (fix.lat_deg, fix.lon_deg) == (expected.gps.lat_deg, expected.gps.lon_deg)
     assert heading is not None and heading.north == "magnetic"
     assert heading.heading_deg == pytest.approx(expected.heading.magnetic_deg, abs=1e-4)

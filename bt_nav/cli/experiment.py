@@ -81,8 +81,27 @@ def paper(
     )
 
 
+FITS_COURSES = ("seeds", "workers", "backend", "trees", "tolerance", "routes")
+"""`calibrate`'s options of the fit to the paper's course times, which `--from-runs` does not run."""
+
+
 @experiment_app.command("calibrate")
 def calibrate(
+    ctx: typer.Context,
+    run_dirs: Annotated[
+        list[Path] | None, typer.Argument(help="Run folders to fit (with --from-runs).", show_default=False)
+    ] = None,
+    from_runs: Annotated[
+        bool,
+        typer.Option(
+            "--from-runs",
+            help="Fit the robot on the run folders given (your own robot's runs) instead of the paper's "
+            "course times: its paved speed, surface loss and turn rate where they identify them.",
+        ),
+    ] = False,
+    world: Annotated[
+        str | None, typer.Option(help="The world the runs were driven in (default: each run's own).")
+    ] = None,
     seeds: Annotated[
         int,
         typer.Option(
@@ -94,7 +113,8 @@ def calibrate(
     out: Annotated[
         Path | None,
         typer.Option(
-            help="Robot data file to write (default: the route set's shipped file in bt_nav/worlds)."
+            help="Robot data file to write (default: the route set's shipped file in bt_nav/worlds; with "
+            "--from-runs, robot_from_runs.yaml)."
         ),
     ] = None,
     trees: TreesOption = Path("trees"),
@@ -103,7 +123,19 @@ def calibrate(
     ] = 1e-2,
     routes: RoutesOption = "lab",
 ) -> None:
-    """Fit the paved speed (road following's 6:40) and the surfaces' speed loss (the shortcut runs' 6:01)."""
+    """Fit the paved speed (road following's 6:40) and the surfaces' speed loss (the shortcut runs' 6:01).
+
+    With --from-runs RUN_DIR...: fit the robot on recorded runs instead (docs/calibration.md).
+    """
+    if from_runs:
+        sources = {f"--{name}": ctx.get_parameter_source(name) for name in FITS_COURSES}
+        given = [flag for flag, source in sources.items() if getattr(source, "name", "") == "COMMANDLINE"]
+        if given:
+            raise ConfigError(f"--from-runs fits recorded runs: {', '.join(given)} set the course-time fit")
+        _calibrate_from_runs(run_dirs or [], world, out or Path("robot_from_runs.yaml"))
+        return
+    if run_dirs or world is not None:
+        raise ConfigError("run folders and --world are for `calibrate --from-runs RUN_DIR...`")
     from bt_nav.experiments.calibrate import SCALE_TOLERANCE, write_calibration
     from bt_nav.experiments.calibrate import calibrate as run_calibration
     from bt_nav.experiments.protocol import route_set
@@ -131,6 +163,30 @@ def calibrate(
     console.print(f"{fitted} written to {path}", markup=False, highlight=False)
 
 
+def _calibrate_from_runs(run_dirs: list[Path], world: str | None, out: Path) -> None:
+    """`calibrate --from-runs`: fit, print what was found, write the robot file and how to predict with it."""
+    from bt_nav.experiments.calibrate_runs import (
+        calibrate_from_runs,
+        parameter_lines,
+        predict_commands,
+        run_lines,
+        write_fitted_robot,
+    )
+    from bt_nav.sim.world import load_world
+
+    fit, worlds = calibrate_from_runs(run_dirs, world)
+    console = Console()
+    lines = parameter_lines(fit, load_world(worlds[0]))
+    for line in (*run_lines(fit, worlds), *lines):
+        console.print(line, markup=False, highlight=False, soft_wrap=True)
+    given_world = [] if world is None else ["--world", world]
+    words = ["bt-nav experiment calibrate --from-runs", *map(str, run_dirs), *given_world, "--out", str(out)]
+    path = write_fitted_robot(out, fit, lines, " ".join(words))
+    console.print(f"robot written to {path}; predict patience with it:", markup=False, highlight=False)
+    for predict in predict_commands(path, worlds):
+        console.print(f"  {predict}", markup=False, highlight=False, soft_wrap=True)
+
+
 @experiment_app.command("sweep")
 def sweep(
     world: Annotated[str, typer.Option(help="aldrich or encinitas.")] = "aldrich",
@@ -156,8 +212,13 @@ def sweep(
     figure_format: FormatOption = "png",
     dpi: DpiOption = 150,
     resume: ResumeOption = False,
+    robot: Annotated[
+        Path | None,
+        typer.Option(help="Robot data file to drive with (default: the shipped bt_nav/worlds/robot.yaml)."),
+    ] = None,
 ) -> None:
     """Vary one parameter: --serotonin, --arrival-radius, --gps-scale, --spacing, --speed-scale, ..."""
+    from bt_nav.experiments.protocol import on_routes
     from bt_nav.experiments.sweep import Parameter, parse_range, run_sweep
     from bt_nav.figure_style import FigureOutput
 
@@ -178,8 +239,9 @@ def sweep(
     parameter, text = given[0]
     folder = out or Path(f"experiments/sweep-{parameter}")
     figures = FigureOutput(figure_format, dpi)
+    base = on_routes("lab", robot=robot)
     result = run_sweep(world, parameter, parse_range(text), seeds, folder, workers, _backend(backend), trees,
-                       figure_output=figures, resume=resume)  # fmt: skip
+                       base=base, figure_output=figures, resume=resume)  # fmt: skip
     Console().print(
         f"{len(result.outcomes)} trials; curves in {figures.path(folder / 'sweep')}, "
         f"table in {folder / 'sweep.csv'}",

@@ -10,7 +10,7 @@ from typing import Annotated
 import typer
 
 from bt_nav import __version__
-from bt_nav.cli import doctor, experiment, mavlink_sim, phone_sim, run, train, tree, view_commands
+from bt_nav.cli import doctor, experiment, mavlink_sim, phone_sim, run, train, tree, view_commands, world
 from bt_nav.cli.errors import ExitCode, report_error
 from bt_nav.cli.help import use_help_classes
 from bt_nav.errors import BtNavError, MissionFault
@@ -40,7 +40,7 @@ def _root(
     """Behaviour-tree GPS navigation with neuromodulated patience."""
 
 
-for command_group in (run, tree, view_commands, experiment, train, doctor, phone_sim, mavlink_sim):
+for command_group in (run, tree, view_commands, experiment, train, doctor, phone_sim, mavlink_sim, world):
     command_group.register(app)
 use_help_classes(app)
 

@@ -30,6 +30,13 @@ def run(
         Path | None,
         typer.Option(help="Hardware file: the robot's motors and sensor sources (docs/hardware.md)."),
     ] = None,
+    robot: Annotated[
+        Path | None,
+        typer.Option(
+            help="The simulated robot's data file, as `experiment paper --robot` takes it (e.g. one "
+            "`experiment calibrate --from-runs` fitted); the simulator only."
+        ),
+    ] = None,
     live: Annotated[
         bool | None, typer.Option("--live/--no-live", help="Live tree view on a terminal.")
     ] = None,
@@ -69,7 +76,7 @@ def run(
 
     settings = resolve_settings(
         world=world, serotonin=serotonin, seed=seed, speed=speed, driver=driver, hardware=hardware,
-        live=live, out=out, rate_hz=rate_hz, time_limit_s=time_limit_s, port=port, phone=phone,
+        robot=robot, live=live, out=out, rate_hz=rate_hz, time_limit_s=time_limit_s, port=port, phone=phone,
         phone_token=phone_token, gps=gps, link_grace_s=link_grace_s,
     )  # fmt: skip
     plan = plan_trial(load_mission(mission_file), settings)

@@ -21,8 +21,8 @@ from bt_nav.sim.robot_file import (
     DEFAULT_ROBOT_FILE,
     ROBOT_FILES,
     RouteSet,
-    load_robot_config,
     load_robot_file,
+    load_robot_option,
     robot_file,
 )
 
@@ -94,6 +94,8 @@ class Overrides:
         speed_scale: The robot's speed scale (`RobotConfig.speed_scale`) instead of the calibrated one.
         surface_loss_scale: The robot's factor on the surfaces' speed losses
             (`RobotConfig.surface_loss_scale`) instead of the calibrated one.
+        steering_mix: The robot's steering mix (`RobotConfig.steering_mix`, its turn rate), as a robot
+            file fitted on recorded runs sets it (`bt-nav experiment calibrate --from-runs`).
         route_variant: Drive the variant ``<route>_<variant>`` of the mission's route (``paper_spacing``:
             the paper's 50-60 m spacing drawn along the same sidewalks, `bt_nav.sim.route_geometry`).
     """
@@ -107,11 +109,16 @@ class Overrides:
     speed_scale: float | None = None
     surface_loss_scale: float | None = None
     route_variant: str | None = None
+    steering_mix: float | None = None
 
     @property
     def robot_changes(self) -> dict[str, float]:
         """The `RobotConfig` fields these overrides set (empty: the shipped robot)."""
-        fields = {"speed_scale": self.speed_scale, "surface_loss_scale": self.surface_loss_scale}
+        fields = {
+            "speed_scale": self.speed_scale,
+            "surface_loss_scale": self.surface_loss_scale,
+            "steering_mix": self.steering_mix,
+        }
         return {name: value for name, value in fields.items() if value is not None}
 
 
@@ -169,6 +176,7 @@ def on_routes(routes: str, base: Overrides | None = None, robot: Path | None = N
     """`base` driving the route set `routes` with the robot of data file `robot`.
 
     `robot` None: the robot calibrated on those routes (for the lab routes, the default one: no change).
+    The file's speed scale and loss scale are taken, and its steering mix where the file sets one.
 
     Raises:
         ConfigError: An unknown route set, a missing robot file, or a robot file with bad values.
@@ -178,16 +186,18 @@ def on_routes(routes: str, base: Overrides | None = None, robot: Path | None = N
     if robot is None and ROBOT_FILES[chosen] == DEFAULT_ROBOT_FILE:
         return changes
     path = robot or robot_file(ROBOT_FILES[chosen])
-    if not path.is_file():
-        if robot is not None:
-            raise ConfigError(f"Expected `--robot` to be a robot data file, actually: no file '{path}'")
+    if robot is None and not path.is_file():
         raise ConfigError(
             f"Expected a robot calibrated on the {routes} routes, actually: '{path}' does not exist; "
             f"`bt-nav experiment calibrate --routes {routes}` writes it, or name a robot file with `--robot`"
         )
-    fitted = load_robot_config(path)
+    fitted = load_robot_option(path)
+    turn = fitted.steering_mix if "steering_mix" in fitted.model_fields_set else None
     return dataclasses.replace(
-        changes, speed_scale=fitted.speed_scale, surface_loss_scale=fitted.surface_loss_scale
+        changes,
+        speed_scale=fitted.speed_scale,
+        surface_loss_scale=fitted.surface_loss_scale,
+        steering_mix=turn,
     )
 
 

@@ -75,8 +75,8 @@ class ScaledGpsWorld:
         return self._world.starts
 
     @property
-    def default_route(self) -> str:
-        """The route used when none is named."""
+    def default_route(self) -> str | None:
+        """The route used when none is named (None: the world has no routes)."""
         return self._world.default_route
 
     @property

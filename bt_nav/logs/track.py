@@ -24,6 +24,8 @@ GPS_FIX_UERE_M = UERE_M[1]
 """`<hdop>` = accuracy / UERE of a plain GPS fix: the inverse of how bt_nav.drivers.nmea reads HDOP."""
 
 _MARKED = ("arrival", "skip", "shortcut")
+GPS_TRACK = "GPS track"
+"""The name of the GPX track of the fixes (the simulator's true track is a second track, named apart)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -120,9 +122,14 @@ class TrackWriter:
         self.flush()
 
     def gpx(self) -> gpxpy.gpx.GPX:
-        """Route as GPX waypoints and a route; the fixes (with `<hdop>`) and the true poses as two tracks."""
+        """Route as GPX waypoints and a route; the fixes (with `<hdop>`) and the true poses as two tracks.
+
+        The metadata `<time>` is the run's clock zero, so a fix's time minus it is the clock second
+        that events.jsonl uses (on the robot the wall clock's, which nothing else in the folder holds).
+        """
         gpx = gpxpy.gpx.GPX()
         gpx.creator = "bt_nav"
+        gpx.time = self.times.at(0.0)
         route = gpxpy.gpx.GPXRoute(name="mission route")
         for index, waypoint in enumerate(self.route):
             number = f"WP{waypoint_number(index)}"
@@ -132,7 +139,7 @@ class TrackWriter:
                 gpxpy.gpx.GPXRoutePoint(waypoint.lat_deg, waypoint.lon_deg, name=waypoint.name)
             )
         gpx.routes.append(route)
-        gpx.tracks.append(self._gpx_track("GPS track", self.points))
+        gpx.tracks.append(self._gpx_track(GPS_TRACK, self.points))
         if self.truth:
             gpx.tracks.append(self._gpx_track("true track (simulator)", self.truth))
         return gpx

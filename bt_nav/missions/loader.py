@@ -29,6 +29,7 @@ from bt_nav.missions.mission_checks import (
     check_unique_names,
     check_waypoint_names,
     check_world,
+    mission_world,
     waypoint_names,
 )
 from bt_nav.missions.registry import BuildContext, Registry, default_registry
@@ -50,7 +51,8 @@ class Mission:
         name: The mission's name.
         description: What it does.
         source: The file it was loaded from.
-        world: The world it is meant for (``encinitas``, ``aldrich``), if any.
+        world: The world it is meant for, if any: a name (``encinitas``, ``aldrich``) or a folder's
+            absolute path (the file's `world:` path, relative to the file's folder).
         route_name: The world route it follows, when the route comes from the world.
         waypoints: The inline route (None when `route_name` is used).
         patience: The patience model of its `patience_timeout` nodes.
@@ -213,7 +215,7 @@ def _mission(source: Path, header: MissionHeader, spec: NodeSpec) -> Mission:
         name=header.mission.name,
         description=header.mission.description,
         source=source,
-        world=header.world,
+        world=None if header.world is None else mission_world(header.world, source.parent),
         route_name=route.world_route,
         waypoints=waypoints,
         patience=header.patience.model(),
@@ -269,7 +271,7 @@ class _Session:
         header, spec = self.load_file(doc, resolve_path(self.top) or self.top.absolute(), header_model)
         if isinstance(header, MissionHeader):
             check_waypoint_names(self.problems, doc, header)
-            check_world(self.problems, doc, header)
+            check_world(self.problems, doc, header, self.top.parent)
         if spec is not None:
             check_unique_names(self.problems, spec)
         if self.problems:

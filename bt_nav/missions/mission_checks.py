@@ -6,6 +6,8 @@ Each adds located problems to the load's list rather than raising.
 from __future__ import annotations
 
 import importlib
+import os
+from pathlib import Path
 from typing import Any
 
 from bt_nav.errors import ConfigError, LocatedProblem, SourceLocation, WorldLoadError, did_you_mean
@@ -48,11 +50,26 @@ def check_waypoint_names(problems: list[LocatedProblem], doc: SourceDocument, he
             first[name] = location
 
 
-def check_world(problems: list[LocatedProblem], doc: SourceDocument, header: MissionHeader) -> None:
-    """Check the route and the start against `world` where the simulator's worlds load.
+def mission_world(world: str, folder: Path) -> str:
+    """The `world` of a mission in `folder` as `bt_nav.sim.world.load_world` takes it, from any folder.
+
+    A path (a value with a folder separator, or ``.``/``..``) is relative to the mission's folder and is
+    made absolute; a name is kept, to be found on the world search path (`BT_NAV_WORLDS`, the shipped).
+    """
+    separators = {"/", os.sep} | ({os.altsep} if os.altsep else set())
+    if world not in (".", "..") and not separators & set(world):
+        return world
+    path = Path(world).expanduser()
+    return os.path.normpath(path if path.is_absolute() else folder.absolute() / path)
+
+
+def check_world(
+    problems: list[LocatedProblem], doc: SourceDocument, header: MissionHeader, folder: Path
+) -> None:
+    """Check the route and the start against `world` (resolved from the mission's `folder`).
 
     A `world_route` must be a route of the world; inline waypoints and a start pose must lie in its mapped
-    area (`bt_nav.sim.world.World.extent_problem`).
+    area (`bt_nav.sim.world.World.extent_problem`); a world without routes has no route start pose.
     """
     route_name = header.route.world_route
     if header.world is None:
@@ -61,7 +78,7 @@ def check_world(problems: list[LocatedProblem], doc: SourceDocument, header: Mis
             problems.append(LocatedProblem(doc.location(("route", "world_route")), message))
         return
     try:
-        world = _load_world(header.world)
+        world = _load_world(mission_world(header.world, folder))
     except ConfigError as error:
         problems.append(LocatedProblem(doc.location(("world",)), str(error)))
         return
@@ -82,6 +99,13 @@ def check_world(problems: list[LocatedProblem], doc: SourceDocument, header: Mis
             where = f"'route.waypoints[{i}]' ({name}) is outside world '{header.world}'"
             problems.append(LocatedProblem(doc.location(("route", "waypoints", i)), f"{where}: {problem}"))
     start = header.start
+    if start == "route_start" and route_name is None and world.default_route is None:
+        written = isinstance(doc.data, dict) and "start" in doc.data
+        message = (
+            f"world '{header.world}' has no routes, so no route start pose (`start: route_start`, the"
+            " default): set `start: first_waypoint` or a pose {lat_deg, lon_deg, heading_deg}"
+        )
+        problems.append(LocatedProblem(doc.location(("start",) if written else ("world",)), message))
     if isinstance(start, StartPose):
         problem = world.extent_problem(start.lat_deg, start.lon_deg)
         if problem:

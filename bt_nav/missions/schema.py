@@ -163,7 +163,12 @@ class MissionHeader(_Section):
     """Every section of a mission file but `tree`."""
 
     mission: MissionInfo
-    world: str | None = Field(None, min_length=1, description="World name, e.g. 'encinitas', 'aldrich'.")
+    world: str | None = Field(
+        None,
+        min_length=1,
+        description="World name, e.g. 'encinitas', 'aldrich' (also one in a BT_NAV_WORLDS folder), or a "
+        "world folder's path, relative to this file.",
+    )
     route: RouteSpec
     start: StartSpec = Field(
         "route_start",

@@ -108,8 +108,7 @@ class BatchSimulation:
         if not seeds:
             raise ConfigError("Expected at least one seed, actually: none")
         self.world = world
-        self.route_name = _route_name(world, route_name)
-        self.start = world.starts[self.route_name] if start is None else start
+        self.route_name, self.start = _route_and_start(world, route_name, start)
         self.robot = robot if robot is not None else default_robot()
         self.sensors = sensors if sensors is not None else SensorsConfig()
         self.seeds = tuple(int(s) for s in seeds)
@@ -331,12 +330,22 @@ def _rows(arrays: _Rows, index: npt.NDArray[np.intp]) -> _Rows:
     )
 
 
-def _route_name(world: WorldModel, route_name: str | None) -> str:
+def _route_and_start(
+    world: WorldModel, route_name: str | None, start: PoseModel | None
+) -> tuple[str | None, PoseModel]:
+    """The route (None on a world without routes) and the start pose: `start`, else the route's."""
     name = world.default_route if route_name is None else route_name
+    if name is None:
+        if start is None:
+            raise ConfigError(
+                f"world '{world.name}' has no routes, so no route start pose: start the robot at"
+                " `first_waypoint` or at a pose {lat_deg, lon_deg, heading_deg} (a mission's `start:`)"
+            )
+        return None, start
     if name not in world.starts:
         known = ", ".join(f"'{k}'" for k in sorted(world.starts))
         raise ConfigError(f"Expected a route of world '{world.name}', actually: '{name}'; known: {known}")
-    return name
+    return name, world.starts[name] if start is None else start
 
 
 def _terrain_table(world: WorldModel, robot: RobotConfig) -> kinematics.TerrainTable:

@@ -145,6 +145,7 @@ def world_figure(
     """
     route_name = route or world.default_route
     marks = list(waypoints) if waypoints is not None else _world_route(world, route_name)
+    route_start = None if route_name is None else world.starts[route_name]
     with paper_style():
         figure = styled_figure(8.0, 4.8)
         axes = figure.add_subplot()
@@ -158,15 +159,16 @@ def world_figure(
         _draw_sidewalks(axes, world)
         _draw_obstacles(axes, world)
         _draw_waypoints(axes, marks)
-        start = start_enu or (world.starts[route_name].east_m, world.starts[route_name].north_m)
-        axes.plot(*start, "^", color="#2c7bb6", markersize=6, label="start")
+        start = start_enu or (None if route_start is None else (route_start.east_m, route_start.north_m))
+        if start is not None:  # a world without routes, and no trial's start
+            axes.plot(*start, "^", color="#2c7bb6", markersize=6, label="start")
         if track_enu is not None:
             east, north = (np.asarray(v, dtype=float) for v in track_enu)
             axes.plot(east, north, color="#2c7bb6", linewidth=1.2, label="trajectory")
         _mark_events(axes, events)
         axes.set_xlabel("east (m)")
         axes.set_ylabel("north (m)")
-        axes.set_title(title or f"{world.title}: {route_name}")
+        axes.set_title(title or (world.title if route_name is None else f"{world.title}: {route_name}"))
         handles = [*_feature_handles(world), *axes.get_legend_handles_labels()[0]]
         figure.legend(handles=handles, loc="outside right upper")
         figure.canvas.draw()  # the layout settles the map's size before labels are placed in points
@@ -174,8 +176,8 @@ def world_figure(
     return figure
 
 
-def _world_route(world: World, route: str) -> list[RouteMark]:
-    waypoints = world.routes[route]
+def _world_route(world: World, route: str | None) -> list[RouteMark]:
+    waypoints = () if route is None else world.routes[route]
     east, north = world.frame.to_enu([w.lat_deg for w in waypoints], [w.lon_deg for w in waypoints])
     return [RouteMark(w.name, float(e), float(n)) for e, n, w in zip(east, north, waypoints, strict=True)]
 

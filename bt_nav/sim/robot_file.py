@@ -56,6 +56,18 @@ def load_robot_config(path: Path) -> RobotConfig:
     return RobotConfig.model_validate(load_robot_file(path).model_dump(exclude={"calibrated_on"}))
 
 
+def load_robot_option(path: Path) -> RobotFile:
+    """The robot data file a `--robot` option names, refused with the option's name when it is missing.
+
+    Raises:
+        ConfigError: No such file.
+        WorldLoadError: As `load_robot_file` (located).
+    """
+    if not path.is_file():
+        raise ConfigError(f"Expected `--robot` to be a robot data file, actually: no file '{path}'")
+    return load_robot_file(path)
+
+
 def load_robot_file(path: Path) -> RobotFile:
     """A robot data file: its parameters and the route set they were calibrated on.
 

@@ -131,7 +131,8 @@ def main() -> None:
     package = Path(str(resources.files("bt_nav") / "worlds"))
     for folder in sorted(p for p in package.iterdir() if (p / "world.yaml").is_file()):
         route = read_world_yaml(folder / "world.yaml")[0].default_route
-        print(f"{folder.name}: {route}{SUFFIX}, {write_route(folder, route)} waypoints")
+        if route is not None:
+            print(f"{folder.name}: {route}{SUFFIX}, {write_route(folder, route)} waypoints")
 
 
 if __name__ == "__main__":

@@ -153,7 +153,7 @@ class Simulation:
         return self.batch.world
 
     @property
-    def route_name(self) -> str:
+    def route_name(self) -> str | None:
         """The route (its start pose is the robot's unless the simulation was given a `start`)."""
         return self.batch.route_name
 

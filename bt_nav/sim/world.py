@@ -8,7 +8,9 @@ array lookup per point. Every query takes numpy arrays (or scalars) of east/nort
 arrays of the same shape.
 
 The grids and rasters behind the queries are drawn by `bt_nav.sim.world_grid`. The shipped worlds live
-in ``bt_nav/worlds/<name>/``; a user adds one by writing such a folder and passing its path.
+in ``bt_nav/worlds/<name>/``; a user adds one by writing such a folder (or importing one from
+OpenStreetMap, `bt_nav.sim.osm_import`) and passing its path, or its name with its parent folder listed
+in `WORLDS_VARIABLE`.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from __future__ import annotations
 import datetime as dt
 import itertools
 import math
+import os
 from dataclasses import dataclass
 from functools import lru_cache
 from importlib import resources
@@ -44,6 +47,7 @@ from bt_nav.sim.world_grid import (
 __all__ = [
     "MAP_MARGIN_M",
     "SUBPIXEL_BITS",
+    "WORLDS_VARIABLE",
     "FloatArray",
     "GpsQuality",
     "GridFrame",
@@ -52,8 +56,12 @@ __all__ = [
     "TerrainRaster",
     "World",
     "load_world",
+    "world_search_path",
 ]
 
+WORLDS_VARIABLE = "BT_NAV_WORLDS"
+"""Environment variable: folders (separated by `os.pathsep`) searched, in order and before the shipped
+worlds, for a world given by name; a world imported with `bt-nav world import` is found there."""
 MAP_MARGIN_M = 50.0
 """How far outside a world's mapped area (the box around its features) a mission's waypoints and start may
 lie: enough for a waypoint at the edge of a park, too little to drive off the map."""
@@ -142,7 +150,7 @@ class World:
         date: Date for magnetic declination.
         routes: Waypoint routes by name (waypoints named ``WP1``, ``WP2``, ...).
         starts: Start pose per route.
-        default_route: Name of the route a mission uses unless told otherwise.
+        default_route: Name of the route a mission uses unless told otherwise (None: the world has no routes).
         terrain_classes: Terrain classes; a class's index is its terrain id.
         sidewalk_id: Terrain id of paved ground (class ``sidewalk``).
         default_terrain_id: Terrain id of the background (and of everywhere off the raster).
@@ -362,27 +370,35 @@ def _world_folder(name_or_path: str | Path) -> Path:
         raise ConfigError(f"world '{name_or_path}': not a usable folder name ({reason})") from None
 
 
+def world_search_path() -> list[Path]:
+    """Folders whose sub-folders are worlds found by name: `WORLDS_VARIABLE`'s in order, then the shipped."""
+    listed = os.environ.get(WORLDS_VARIABLE, "").split(os.pathsep)
+    return [*(Path(folder) for folder in listed if folder), Path(str(resources.files("bt_nav") / "worlds"))]
+
+
 def _find_world_folder(name_or_path: str | Path) -> Path:
     path = Path(name_or_path)
     if isinstance(name_or_path, str) and path.name == name_or_path and not path.exists():
-        package = Path(str(resources.files("bt_nav") / "worlds"))
-        if not (package / name_or_path).is_dir():
-            known = ", ".join(sorted(p.name for p in package.iterdir() if p.is_dir()))
-            raise ConfigError(f"unknown world '{name_or_path}'; known: {known}")
-        path = package / name_or_path
+        folders = world_search_path()
+        found = next((folder / name_or_path for folder in folders if (folder / name_or_path).is_dir()), None)
+        if found is None:
+            names = {p.name for folder in folders if folder.is_dir() for p in folder.iterdir() if p.is_dir()}
+            raise ConfigError(f"unknown world '{name_or_path}'; known: {', '.join(sorted(names))}")
+        path = found
     if not path.is_dir():
         raise ConfigError(f"Expected a world folder, actually: '{path}'")
     return path.resolve()
 
 
 def load_world(name_or_path: str | Path) -> World:
-    """Load a world by name (a folder under ``bt_nav/worlds/``) or from a folder path.
+    """Load a world by name (a folder in one of `world_search_path`'s folders) or from a folder path.
 
     Loaded worlds are cached by resolved folder, so repeated loads are free; a `World` is read-only.
 
     Args:
-        name_or_path: A shipped world's name (``encinitas``, ``aldrich``) or a folder holding
-            ``world.yaml`` and ``world.geojson``.
+        name_or_path: A world's name (a shipped one, ``encinitas``, ``aldrich``, or one in a folder that
+            `WORLDS_VARIABLE` lists), or a folder holding ``world.yaml`` and ``world.geojson`` (a bare
+            name that is also a folder of the working directory is that folder).
 
     Returns:
         The world.
@@ -413,7 +429,10 @@ def _check_routes(config: WorldConfig, doc: SourceDocument, features: WorldFeatu
     """world.yaml's routes must be the routes of world.geojson's waypoints (a check across the files)."""
     problems: list[LocatedProblem] = []
     known = ", ".join(f"'{r}'" for r in features.routes) or "none (no waypoint features)"
-    if config.default_route not in features.routes:
+    if config.default_route is None and features.routes:
+        message = f"missing: the world has routes ({known}); name the one missions take by default"
+        problems.append(field_problem(doc, ("default_route",), message))
+    elif config.default_route is not None and config.default_route not in features.routes:
         message = f"unknown route '{config.default_route}'; known: {known}"
         problems.append(field_problem(doc, ("default_route",), message))
     for name in config.starts:

@@ -24,6 +24,11 @@ waypoint   Point        ``route``: name, ``index``: integer >= 0 (0-based, conti
 
 Other properties (``name``, ids added by GIS tools) are allowed and ignored. Every number must be
 finite; lengths, times and rates are at most `MAX_QUANTITY`, waypoint indices below 10,000.
+
+A world need not have routes (one imported from a map has none until a route is drawn): then
+world.yaml has neither ``default_route`` nor ``starts``, and a mission on it gives its own waypoints and
+starts at ``first_waypoint`` or a pose. A world with routes names its ``default_route`` and gives every
+route a start pose.
 """
 
 from __future__ import annotations
@@ -177,8 +182,8 @@ class WorldConfig(_Strict):
     elevation: Annotated[FlatElevation | BowlElevation, Field(discriminator="model")]
     gps: GpsDefaultsSpec
     compass_interference: list[CompassInterferenceSpec] = Field(default_factory=list)
-    default_route: str
-    starts: dict[str, StartSpec]
+    default_route: str | None = None
+    starts: dict[str, StartSpec] = Field(default_factory=dict)
 
     @field_validator("terrain_classes")
     @classmethod

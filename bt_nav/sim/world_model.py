@@ -150,8 +150,8 @@ class WorldModel(Protocol):
         ...
 
     @property
-    def default_route(self) -> str:
-        """The route used when none is named."""
+    def default_route(self) -> str | None:
+        """The route used when none is named (None: the world has no routes)."""
         ...
 
     @property
