@@ -49,6 +49,15 @@ def import_map(
     bbox: Annotated[
         str | None, typer.Option(help="Keep only this box, S,W,N,E in degrees (default: the file's bounds).")
     ] = None,
+    dem: Annotated[
+        Path | None,
+        typer.Option(
+            "--dem",
+            help="Ground heights: an ESRI ASCII grid (gdal_translate -of AAIGrid) in WGS84 lon/lat degrees"
+            " covering the park, copied into the folder as elevation.asc (default: level ground).",
+            show_default=False,
+        ),
+    ] = None,
     force: ForceOption = False,
 ) -> None:
     """Import an OpenStreetMap extract as a world folder for the simulator.
@@ -57,8 +66,9 @@ def import_map(
     areas terrain; trees, buildings, walls, fences, benches, waste baskets and bollards obstacles; GPS
     zones are derived from the trees and buildings. The world has no routes: `bt-nav world route` draws
     one. A mission names the world by its folder (`world: worlds/mypark`, relative to the mission file) or
-    by name when its parent folder is on BT_NAV_WORLDS. The same file always gives the same folder, byte
-    for byte.
+    by name when its parent folder is on BT_NAV_WORLDS. With `--dem` the ground has the grid's heights
+    (grade slows the robot and costs energy); without it, the ground is level. The same files always give
+    the same folder, byte for byte.
     """
     from bt_nav.sim.box_clip import Box
     from bt_nav.sim.osm_import import read_osm
@@ -70,7 +80,7 @@ def import_map(
         raise ConfigError(f"{out}: already holds a world ({', '.join(taken)}): pass --force to replace it")
     extract = read_osm(osm_file, box)
     try:
-        summary = write_world(extract, out, name or out.resolve().name, osm_file)
+        summary = write_world(extract, out, name or out.resolve().name, osm_file, dem)
     except OSError as error:
         raise ConfigError(f"{out}: cannot write the world: {error.strerror or error}") from None
     width, height = summary.size_m

@@ -31,7 +31,15 @@ from bt_nav.blackboard.mission import Waypoint
 from bt_nav.errors import ConfigError, LocatedProblem, WorldLoadError
 from bt_nav.missions.located_validation import field_problem
 from bt_nav.missions.yaml_source import SourceDocument
-from bt_nav.sim.world_files import BowlElevation, WorldConfig, extent_problem, read_world_yaml
+from bt_nav.sim.world_files import (
+    BowlElevation,
+    ElevationGrid,
+    GridElevation,
+    WorldConfig,
+    extent_problem,
+    read_elevation_grid,
+    read_world_yaml,
+)
 from bt_nav.sim.world_geojson import GpsZoneFeature, WorldFeatures, read_world_geojson
 from bt_nav.sim.world_grid import (
     SUBPIXEL_BITS,
@@ -142,6 +150,11 @@ class World:
     Args:
         config: The validated ``world.yaml``.
         features: The checked ``world.geojson`` features.
+        elevation_grid: The heights of an ``elevation: grid`` world (its file, read by
+            `bt_nav.sim.world_files.read_elevation_grid`); None for the analytic models.
+
+    Raises:
+        ValueError: A ``grid`` world without its grid.
 
     Attributes:
         name: World name.
@@ -163,7 +176,9 @@ class World:
         raster: The terrain raster behind `terrain_at` and `on_sidewalk`.
     """
 
-    def __init__(self, config: WorldConfig, features: WorldFeatures) -> None:
+    def __init__(
+        self, config: WorldConfig, features: WorldFeatures, elevation_grid: ElevationGrid | None = None
+    ) -> None:
         self.name = config.name
         self.title = config.title or config.name
         self.frame = config.frame.local()
@@ -208,6 +223,9 @@ class World:
             self._grid(resolution_m, field)  # checks every raster's size before any is drawn
         self.raster = self._rasterise(config.raster_resolution_m)
         self._elevation = config.elevation
+        if isinstance(config.elevation, GridElevation) and elevation_grid is None:
+            raise ValueError(f"world '{self.name}' has elevation model 'grid' but no grid was given")
+        self._elevation_grid = elevation_grid
         self._bowl_centre = (
             self.pose_at(config.elevation.centre_lat_deg, config.elevation.centre_lon_deg, 0.0)
             if isinstance(config.elevation, BowlElevation)
@@ -315,9 +333,17 @@ class World:
         return np.asarray(self.terrain_at(east_m, north_m) == self.sidewalk_id, dtype=np.bool_)
 
     def elevation_at(self, east_m: npt.ArrayLike, north_m: npt.ArrayLike) -> FloatArray:
-        """Ground elevation at each point, metres (above sea level, as the world file sets it)."""
+        """Ground elevation at each point, metres (above sea level, as the world file sets it).
+
+        A ``grid`` world interpolates its elevation file bilinearly in lon/lat and, off the grid, takes the
+        height at the nearest edge, so the ground stays continuous wherever the robot goes.
+        """
         east = np.asarray(east_m, dtype=float)
         north = np.asarray(north_m, dtype=float)
+        if isinstance(self._elevation, GridElevation):
+            assert self._elevation_grid is not None, "__init__ requires the grid of a grid world"
+            lat, lon = self.frame.to_geodetic(east, north)
+            return self._elevation_grid.height_at(lon, lat)
         base = np.full(np.broadcast(east, north).shape, self._elevation.base_m)
         if not isinstance(self._elevation, BowlElevation) or self._bowl_centre is None:
             return base
@@ -419,10 +445,22 @@ def _load_folder(folder: Path) -> World:
     config, doc = read_world_yaml(yaml_path)
     features = read_world_geojson(geojson_path, tuple(config.terrain_classes), config.frame)
     _check_routes(config, doc, features)
+    grid = _elevation_grid(config, doc, folder)
     try:
-        return World(config, features)
+        return World(config, features, grid)
     except RasterTooLarge as error:
         raise WorldLoadError([field_problem(doc, (error.field,), str(error))]) from None
+
+
+def _elevation_grid(config: WorldConfig, doc: SourceDocument, folder: Path) -> ElevationGrid | None:
+    """The elevation file a ``grid`` world names (None for the analytic models); a missing one is located."""
+    if not isinstance(config.elevation, GridElevation):
+        return None
+    path = folder / config.elevation.file
+    if not path.is_file():
+        message = f"no elevation file '{config.elevation.file}' in the world folder {folder}"
+        raise WorldLoadError([field_problem(doc, ("elevation", "file"), message)])
+    return read_elevation_grid(path)
 
 
 def _check_routes(config: WorldConfig, doc: SourceDocument, features: WorldFeatures) -> None:

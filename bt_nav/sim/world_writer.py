@@ -7,7 +7,8 @@ the world brings its own waypoints, `bt_nav.sim.gpx_route`). ``world.geojson`` g
 naming its OSM object and where its size came from; the GPS zones are then derived from its trees and
 buildings by `bt_nav.sim.gps_geometry`, the rules the shipped worlds' zones come from. Output is
 deterministic: features in OSM-id order (terrain largest first, so smaller areas paint over larger
-ones), coordinates to 7 decimals (about a centimetre), sizes to the millimetre.
+ones), coordinates to 7 decimals (about a centimetre), sizes to the millimetre. An elevation file
+(``--dem``) is checked to cover the features and copied byte for byte as ``elevation.asc``.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from bt_nav.geo import LocalFrame
 from bt_nav.sim.box_clip import LonLat
 from bt_nav.sim.gps_geometry import derive_zones, write_features
 from bt_nav.sim.osm_import import MapExtract, MapFeature
+from bt_nav.sim.world_files import read_elevation_grid
 from bt_nav.sim.world_grid import MAX_RASTER_CELLS, RasterTooLarge, grid_over
 
 RASTER_RESOLUTION_M = 0.1
@@ -32,6 +34,8 @@ RASTER_RESOLUTION_M = 0.1
 MARGIN_M = 15.0
 """Background drawn beyond the outermost feature, as Encinitas'."""
 WORLD_FILES = ("world.yaml", "world.geojson")
+ELEVATION_FILE = "elevation.asc"
+"""Where in the world folder an imported elevation file goes."""
 
 _WORLD_YAML = """\
 # {name}: imported by `bt-nav world import` from {source}: OpenStreetMap data,
@@ -100,12 +104,7 @@ terrain_classes:
     # Assumed: loose ground, 10x the paved rolling resistance.
     speed_factor: 0.55
 
-# OpenStreetMap holds no ground heights: a level ground plane.
-elevation:
-  model: flat
-  # Assumed: the simulator acts on height differences (grade), never on the datum.
-  base_m: 0.0
-
+{elevation}
 # Open-sky smartphone GPS, as the shipped worlds'. sigma_m is the standard deviation of the slowly
 # varying (Gauss-Markov) error per axis, so the horizontal RMS error is sqrt(2) * sigma_m. Zones of
 # worse GPS under trees and beside buildings are derived into world.geojson (bt_nav/sim/gps_geometry.py).
@@ -130,6 +129,25 @@ gps:
 """
 
 
+_FLAT_ELEVATION = """\
+# OpenStreetMap holds no ground heights: a level ground plane.
+elevation:
+  model: flat
+  # Assumed: the simulator acts on height differences (grade), never on the datum.
+  base_m: 0.0
+"""
+
+_GRID_ELEVATION = """\
+# Ground heights from {source} (given with --dem), copied byte for byte beside this file as
+# {file}: an ESRI ASCII grid in WGS84 lon/lat degrees, heights in metres. The simulator
+# interpolates it bilinearly and, beyond its edges, keeps the edge's height; grade slows the robot
+# and costs energy.
+elevation:
+  model: grid
+  file: {file}
+"""
+
+
 @dataclass(frozen=True, slots=True)
 class WorldSummary:
     """What `write_world` wrote: counts by kind and the mapped box's size, metres east x north."""
@@ -142,7 +160,9 @@ class WorldSummary:
     size_m: tuple[float, float]
 
 
-def write_world(extract: MapExtract, folder: Path, name: str, map_file: Path) -> WorldSummary:
+def write_world(
+    extract: MapExtract, folder: Path, name: str, map_file: Path, dem: Path | None = None
+) -> WorldSummary:
     """Write `extract` as the world folder `folder` (created if need be), named `name`.
 
     Both files are made in a scratch folder and copied into `folder` only once they hold, with the
@@ -153,13 +173,16 @@ def write_world(extract: MapExtract, folder: Path, name: str, map_file: Path) ->
         folder: The world folder; its world.yaml and world.geojson are replaced.
         name: The world's name.
         map_file: The map file (its name goes into world.yaml's header, its path into messages).
+        dem: An elevation file (`bt_nav.sim.world_files.read_elevation_grid`) covering the features, or
+            None for level ground.
 
     Returns:
         What was written.
 
     Raises:
-        ConfigError: The features (or the GPS zones around them) span more than one world's rasters hold;
-            the message names `map_file`.
+        ConfigError: The features (or the GPS zones around them) span more than one world's rasters hold
+            (the message names `map_file`), or `dem` does not cover the features (it names `dem`).
+        WorldLoadError: `dem` is unreadable or malformed; located in it.
         OSError: `folder` cannot be written.
     """
     frame = _frame(extract.features)
@@ -169,13 +192,21 @@ def write_world(extract: MapExtract, folder: Path, name: str, map_file: Path) ->
         key=lambda f: (-round(_area_m2(f.geometry[0], frame), 1), f.order),
     )
     others = [f for f in extract.features if f.kind != "terrain"]
+    elevation = _FLAT_ELEVATION
+    files: tuple[str, ...] = WORLD_FILES
+    if dem is not None:
+        dem_bytes = _checked_dem(dem, _all_points(extract.features))
+        elevation = _GRID_ELEVATION.format(source=dem.name, file=ELEVATION_FILE)
+        files = (*WORLD_FILES, ELEVATION_FILE)
     text = _WORLD_YAML.format(
         name=name, source=map_file.name, lat0=frame.lat0_deg, lon0=frame.lon0_deg,
-        resolution=RASTER_RESOLUTION_M, margin=MARGIN_M,
+        resolution=RASTER_RESOLUTION_M, margin=MARGIN_M, elevation=elevation,
     )  # fmt: skip
     with tempfile.TemporaryDirectory(prefix="bt-nav-world-") as scratch:
         draft = Path(scratch)
         (draft / "world.yaml").write_text(text, encoding="utf-8")
+        if dem is not None:
+            (draft / ELEVATION_FILE).write_bytes(dem_bytes)
         features = [_geojson(f) for f in [*terrain, *others]]
         write_features(draft / "world.geojson", features)
         zones = derive_zones(draft)
@@ -184,7 +215,7 @@ def write_world(extract: MapExtract, folder: Path, name: str, map_file: Path) ->
                       frame, map_file)  # fmt: skip
         write_features(draft / "world.geojson", features + zones)
         folder.mkdir(parents=True, exist_ok=True)
-        for file in WORLD_FILES:
+        for file in files:
             (folder / file).write_bytes((draft / file).read_bytes())
     sidewalks = [f for f in extract.features if f.kind == "sidewalk"]
     return WorldSummary(
@@ -195,6 +226,23 @@ def write_world(extract: MapExtract, folder: Path, name: str, map_file: Path) ->
         gps_zones=len(zones),
         size_m=size_m,
     )
+
+
+def _checked_dem(dem: Path, points: LonLat) -> bytes:
+    """The bytes of an elevation file that parses and whose grid covers the lon/lat `points`."""
+    grid = read_elevation_grid(dem)
+    west, south, east, north = grid.bounds()
+    (lon0, lat0), (lon1, lat1) = points.min(axis=0), points.max(axis=0)
+    if lon0 < west or lat0 < south or lon1 > east or lat1 > north:
+        raise ConfigError(
+            f"{dem}: the elevation grid covers lon {west:.6f} to {east:.6f}, lat {south:.6f} to {north:.6f};"
+            f" the map's features span lon {lon0:.6f} to {lon1:.6f}, lat {lat0:.6f} to {lat1:.6f}: give a"
+            " grid over the whole park (in WGS84 degrees)"
+        )
+    try:
+        return dem.read_bytes()
+    except OSError as error:
+        raise ConfigError(f"{dem}: cannot read file: {error.strerror or error}") from None
 
 
 def _all_points(features: tuple[MapFeature, ...]) -> LonLat:
