@@ -47,6 +47,13 @@ Mount = Literal["upright", "flat"]
 robot) or `flat` (screen up, top of the phone forward)."""
 DEFAULT_STALE_AFTER_S = 2.0
 """A fix (or frame) older than this is stale, seconds; the tree stops at its own `max_fix_age_s`."""
+StaleAfter = Annotated[float, Field(gt=0, le=60, description="Age at which a reading is stale, s.")]
+"""A source's `stale_after_s` (default `DEFAULT_STALE_AFTER_S`)."""
+HeadingOffset = Annotated[
+    float,
+    Field(ge=-180, le=180, description="Robot heading minus the sensor's (a sensor mounted askew), degrees."),
+]
+"""A heading source's `offset_deg` (default 0)."""
 
 
 class Entry(BaseModel):
@@ -91,7 +98,7 @@ class SensorServerStream(Entry):
     KIND: ClassVar[str] = "sensorserver"
 
     sensorserver: str = Field(description="The app's WebSocket address, ws://PHONE:8080.")
-    stale_after_s: float = Field(DEFAULT_STALE_AFTER_S, gt=0, le=60, description="Fix age that is stale, s.")
+    stale_after_s: StaleAfter = DEFAULT_STALE_AFTER_S
 
     @field_validator("sensorserver")
     @classmethod
@@ -110,7 +117,7 @@ class SensorServerCompass(SensorServerStream):
     """SensorServer's rotation vector turned into a magnetic azimuth for the phone's mount."""
 
     mount: Mount = Field("upright", description="upright: portrait, camera forward; flat: screen up.")
-    offset_deg: float = Field(0.0, ge=-180, le=180, description="Robot heading minus the phone's, degrees.")
+    offset_deg: HeadingOffset = 0.0
 
 
 class NmeaStream(Entry):
@@ -120,15 +127,13 @@ class NmeaStream(Entry):
 
     nmea: str = Field(min_length=1, description="pyserial URL: /dev/ttyUSB0, socket://HOST:PORT.")
     baudrate: int = Field(4800, gt=0, le=4_000_000, description="Serial speed (ignored by sockets).")
-    stale_after_s: float = Field(
-        DEFAULT_STALE_AFTER_S, gt=0, le=60, description="Reading age that is stale, s."
-    )
+    stale_after_s: StaleAfter = DEFAULT_STALE_AFTER_S
 
 
 class NmeaCompass(NmeaStream):
     """A GNSS compass's true heading (HDT or THS sentences)."""
 
-    offset_deg: float = Field(0.0, ge=-180, le=180, description="Robot heading minus the antennas', degrees.")
+    offset_deg: HeadingOffset = 0.0
 
 
 class GpsdStream(Entry):
@@ -139,15 +144,13 @@ class GpsdStream(Entry):
     gpsd: str = Field(
         "socket://127.0.0.1:2947", min_length=1, description="gpsd's address as a pyserial URL."
     )
-    stale_after_s: float = Field(
-        DEFAULT_STALE_AFTER_S, gt=0, le=60, description="Reading age that is stale, s."
-    )
+    stale_after_s: StaleAfter = DEFAULT_STALE_AFTER_S
 
 
 class GpsdCompass(GpsdStream):
     """gpsd's ATT heading (true)."""
 
-    offset_deg: float = Field(0.0, ge=-180, le=180, description="Robot heading minus the sensor's, degrees.")
+    offset_deg: HeadingOffset = 0.0
 
 
 class BridgeStream(Entry):
@@ -175,9 +178,7 @@ class OpenCvCamera(Entry):
     KIND: ClassVar[str] = "opencv"
 
     opencv: str | int = Field(description="0 (first webcam), http://PHONE:8080/video, rtsp://..., a file.")
-    stale_after_s: float = Field(
-        DEFAULT_STALE_AFTER_S, gt=0, le=60, description="Frame age that is stale, s."
-    )
+    stale_after_s: StaleAfter = DEFAULT_STALE_AFTER_S
 
     @field_validator("opencv")
     @classmethod
