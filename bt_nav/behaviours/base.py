@@ -12,6 +12,7 @@ from py_trees.common import Access
 from bt_nav.blackboard.command import MotorCommand
 from bt_nav.blackboard.events import EventLog
 from bt_nav.blackboard.keys import EVENTS, MOTOR
+from bt_nav.blackboard.mission import Waypoint
 from bt_nav.clock import Clock
 from bt_nav.errors import ConfigError
 from bt_nav.randomness import RandomStreams
@@ -150,7 +151,7 @@ class NavBehaviour(LazyFeedback, py_trees.behaviour.Behaviour):
         """Declare that this behaviour appends events to the blackboard's event log (`emit`)."""
         self.writes(EVENTS)
 
-    def command(self, throttle_us: int, steering_us: int, goal: tuple[float, float] | None = None) -> None:
+    def command(self, throttle_us: int, steering_us: int, goal: Waypoint | None = None) -> None:
         """Write a motor command in this behaviour's name (declare write access to the motor key).
 
         It holds for this tick only: the control loop starts every tick from neutral, so a behaviour

@@ -80,8 +80,8 @@ class GoToWaypoint(NavBehaviour):
         leg = approach_target(self, self.tracker, cfg.arrival_radius_m, cfg.max_fix_age_s, self.pulses)
         if isinstance(leg, Status):
             return leg
-        goal = (leg.target.lat_deg, leg.target.lon_deg)  # for an autopilot that navigates by itself
-        self.command(self.throttle_us, self.steering.steering_us(leg.turn_deg, self.pulses), goal)
+        steering_us = self.steering.steering_us(leg.turn_deg, self.pulses)
+        self.command(self.throttle_us, steering_us, leg.target)  # the goal, for an autopilot that navigates
         self.say("{} {:.0f} m, turn {:+.0f}°", leg.target.name, leg.located.distance_m, leg.turn_deg)
         return Status.RUNNING
 

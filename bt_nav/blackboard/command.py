@@ -6,6 +6,8 @@ from dataclasses import dataclass
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from bt_nav.blackboard.mission import Waypoint
+
 PULSE_MIN_US = 1000
 PULSE_MAX_US = 2000
 PULSE_NEUTRAL_US = 1500
@@ -48,7 +50,7 @@ class MotorCommand:
         throttle_us: Throttle pulse; 1500 is stop, higher drives forward.
         steering_us: Steering pulse; 1500 is straight, lower turns left, higher right.
         source: Name of the behaviour that issued the command (for logs).
-        goal: (latitude, longitude) the command steers toward, when a behaviour drives to a waypoint: a
+        goal: The waypoint the command steers toward, when a behaviour drives to one: a
             robot whose autopilot navigates by itself (ArduPilot in GUIDED) drives there instead of
             taking the pulses. None for every other command (stops, turns away, road following).
     """
@@ -56,7 +58,7 @@ class MotorCommand:
     throttle_us: int
     steering_us: int
     source: str = ""
-    goal: tuple[float, float] | None = None
+    goal: Waypoint | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "throttle_us", clamp_pulse(self.throttle_us))

@@ -143,7 +143,7 @@ class RobotDriver:
         """
         navigator = self._navigator
         if navigator is not None and command.goal is not None:
-            navigator.guide_to(*command.goal)
+            navigator.guide_to(command.goal.lat_deg, command.goal.lon_deg)
             self._guiding = True
             return
         if navigator is not None and self._guiding:
