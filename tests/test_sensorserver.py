@@ -25,8 +25,8 @@ GOOD_FIX = {"latitude": 33.1, "longitude": -117.2, "accuracy": 4.0, "time": 1, "
 @pytest.fixture(autouse=True)
 def quick_retries(monkeypatch: pytest.MonkeyPatch) -> None:
     """Retry and confirm faster than on the robot, so each fault test takes well under 2 s."""
-    monkeypatch.setattr(sensorserver, "BACKOFF_FIRST_S", 0.05)
-    monkeypatch.setattr(sensorserver, "BACKOFF_MAX_S", 0.2)
+    monkeypatch.setattr(sensorserver, "RECONNECT_FIRST_S", 0.05)
+    monkeypatch.setattr(sensorserver, "RECONNECT_MAX_S", 0.2)
     monkeypatch.setattr(sensorserver, "CONFIRM_S", 0.2)
 
 

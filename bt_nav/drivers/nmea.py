@@ -40,7 +40,7 @@ from pynmeagps.exceptions import NMEAMessageError, NMEAParseError, NMEATypeError
 
 from bt_nav.blackboard.sensors import CameraFrame, GpsFix
 from bt_nav.clock import Clock, WallClock
-from bt_nav.drivers.sources import CompassReading
+from bt_nav.drivers.sources import RECONNECT_FIRST_S, RECONNECT_MAX_S, CompassReading
 from bt_nav.errors import DriverError
 
 log = logging.getLogger(__name__)
@@ -62,10 +62,6 @@ ATT_ALARMS = frozenset({"C", "L", "P", "V"})
 device codes gpsd documents (TNT compasses'); other devices' codes and warnings keep it."""
 GPSD_WATCH = b'?WATCH={"enable":true,"json":true,"nmea":true}\n'
 """What a gpsd client sends to get raw NMEA and JSON reports (ATT headings) on gpsd's port (2947)."""
-RECONNECT_FIRST_S = 0.5
-"""Wall seconds before the first attempt to reopen a lost stream; the wait doubles after each failure."""
-RECONNECT_MAX_S = 5.0
-"""The longest wait between attempts to reopen a lost stream, in wall seconds."""
 
 NmeaReading = GpsFix | CompassReading
 """What a line gives: a position fix, or a true heading."""

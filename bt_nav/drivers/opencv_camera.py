@@ -25,7 +25,7 @@ import cv2
 
 from bt_nav.blackboard.sensors import CameraFrame, GpsFix
 from bt_nav.clock import Clock, WallClock
-from bt_nav.drivers.sources import CompassReading
+from bt_nav.drivers.sources import RECONNECT_FIRST_S, RECONNECT_MAX_S, CompassReading
 from bt_nav.errors import ConfigError, DriverError
 
 log = logging.getLogger(__name__)
@@ -74,7 +74,7 @@ class OpenCvCamera:
         loop: bool = False,
         read_timeout_s: float = 1.0,
         open_timeout_s: float = 5.0,
-        backoff_s: tuple[float, float] = (0.5, 5.0),
+        backoff_s: tuple[float, float] = (RECONNECT_FIRST_S, RECONNECT_MAX_S),
     ) -> None:
         _check_options(size, stale_after_s, read_timeout_s, open_timeout_s, backoff_s)
         self._kind, self._target = source_kind(source)

@@ -35,7 +35,7 @@ from websockets.frames import CloseCode
 from bt_nav.blackboard.sensors import CameraFrame, GpsFix
 from bt_nav.clock import Clock, WallClock
 from bt_nav.drivers.android_orientation import MOUNTS, Mount, magnetic_azimuth_deg
-from bt_nav.drivers.sources import CompassReading
+from bt_nav.drivers.sources import RECONNECT_FIRST_S, RECONNECT_MAX_S, CompassReading
 from bt_nav.errors import ConfigError, DriverError
 
 log = logging.getLogger(__name__)
@@ -62,10 +62,6 @@ MAX_ACCURACY_M = 10_000.0
 """A fix claiming a worse accuracy than this is rejected as absurd."""
 NORM_TOLERANCE = 0.1
 """A rotation vector whose quaternion norm is further than this from 1 is rejected."""
-BACKOFF_FIRST_S = 0.5
-"""Delay before the first reconnection attempt; doubled after each failure."""
-BACKOFF_MAX_S = 5.0
-"""Longest delay between reconnection attempts."""
 CONFIRM_S = 1.0
 """A connection counts as up once it delivers a message or stays open this long, so an app that
 accepts and at once closes (an unavailable sensor) is a failed retry, not a connect and a loss."""
@@ -236,7 +232,7 @@ class _Stream(Generic[T]):
 
     async def run(self) -> None:
         """Connect, read and reconnect with backoff until cancelled; the reading is None while down."""
-        delay = BACKOFF_FIRST_S
+        delay = RECONNECT_FIRST_S
         try:
             while True:
                 try:
@@ -248,10 +244,10 @@ class _Stream(Generic[T]):
                 except (OSError, TimeoutError, WebSocketException) as error:
                     problem = f"{type(error).__name__}: {error}"
                 if self._up:
-                    delay = BACKOFF_FIRST_S
+                    delay = RECONNECT_FIRST_S
                 self._down(problem)
                 await asyncio.sleep(delay)
-                delay = min(2.0 * delay, BACKOFF_MAX_S)
+                delay = min(2.0 * delay, RECONNECT_MAX_S)
         except Exception:
             log.exception("%s: stream stopped by an unexpected error", self._prefix)
         finally:

@@ -13,6 +13,11 @@ from typing import Literal, Protocol
 
 from bt_nav.blackboard.sensors import CameraFrame, GpsFix, SonarRanges
 
+RECONNECT_FIRST_S = 0.5
+"""Wall seconds a source waits before its first attempt to reopen a lost link; doubled after each failure."""
+RECONNECT_MAX_S = 5.0
+"""The longest wait between a source's attempts to reopen a lost link, wall seconds (one policy for all)."""
+
 North = Literal["magnetic", "true"]
 """Which north a compass reading is measured from: a magnetometer's, or a GNSS compass's true north."""
 
