@@ -73,12 +73,9 @@ class SimulatedPhone:
 
     def step(self) -> None:
         """Advance the robot to now and send its fresh readings."""
-        from bt_nav.testing.sim_rig import board_command, feed_sonars
+        from bt_nav.testing.sim_rig import step_on_board
 
-        self.sim.command(board_command(self._board, self._config))
-        snapshot = self.sim.read()
-        if snapshot.sonar is not None:
-            feed_sonars(self._board, self._config, snapshot.sonar)
+        snapshot = step_on_board(self.sim, self._board, self._config)
         phone = self._connection()
         if phone is None:
             return

@@ -21,7 +21,7 @@ from bt_nav.drivers.ioio import IoioConfig
 from bt_nav.drivers.sim import SimDriver
 from bt_nav.errors import DriverError
 from bt_nav.testing.fake_ioio import FakeIoioBoard
-from bt_nav.testing.sim_rig import board_command, feed_sonars
+from bt_nav.testing.sim_rig import step_on_board
 
 if TYPE_CHECKING:
     from bt_nav.drivers.android_orientation import Mount
@@ -114,10 +114,7 @@ class SimulatedDevices:
 
     def step(self) -> None:
         """Move the robot to now on the board's pulses; feed the board its sonars, the devices the rest."""
-        self.sim.command(board_command(self._board, self._config))
-        snapshot = self.sim.read()
-        if snapshot.sonar is not None:
-            feed_sonars(self._board, self._config, snapshot.sonar)
+        snapshot = step_on_board(self.sim, self._board, self._config)
         for feed in self._feeds:
             feed.publish(snapshot)
 

@@ -38,6 +38,19 @@ def feed_sonars(fake: FakeIoioBoard, config: IoioConfig, sonar: SonarRanges) -> 
         fake.set_sonar_inches(pin, inches, config.volts_per_inch)
 
 
+def step_on_board(sim: SimDriver, fake: FakeIoioBoard, config: IoioConfig) -> SensorSnapshot:
+    """Move the simulated robot to its clock's time on the fake board's pulses; feed the board its sonars.
+
+    Returns:
+        What the simulated robot measured (for the devices that play its phone, receiver or camera).
+    """
+    sim.command(board_command(fake, config))
+    snapshot = sim.read()
+    if snapshot.sonar is not None:
+        feed_sonars(fake, config, snapshot.sonar)
+    return snapshot
+
+
 class _SimulatedPhone:
     """A `SensorSource` that hands on the simulator's latest GPS fix and magnetic heading."""
 
@@ -95,11 +108,8 @@ class SimulatedRobotRig:
 
     def read(self) -> SensorSnapshot:
         """Apply the board's pulses to the simulated robot, step it, feed its sonars to the board."""
-        self.sim.command(board_command(self.fake, self.config))
-        snapshot = self.sim.read()
+        snapshot = step_on_board(self.sim, self.fake, self.config)
         self.phone.snapshot = snapshot
-        if snapshot.sonar is not None:
-            feed_sonars(self.fake, self.config, snapshot.sonar)
         robot = self.robot.read()
         return SensorSnapshot(robot.time_s, robot.gps, robot.heading, robot.sonar, robot.camera,
                               snapshot.odometry, snapshot.truth)  # fmt: skip
